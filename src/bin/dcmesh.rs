@@ -1,0 +1,187 @@
+//! The `dcmesh` command line: `dcmesh tri` for closed curves, `dcmesh tet` for closed surfaces.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use dcmesh::{Error, MeshResult, Options, RegionSelection};
+
+#[derive(Parser)]
+#[command(name = "dcmesh", version, about = "Adaptive triangle and tetrahedral meshes with guaranteed angles (octree dual contouring)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Triangulate the inside and/or outside of closed curves (.svg, .geojson, .json).
+    Tri(Common),
+    /// Tetrahedralize the inside and/or outside of closed surfaces (.obj, .gltf, .glb, .stl, .off).
+    Tet(Common),
+}
+
+#[derive(Args)]
+struct Common {
+    /// Input file.
+    input: PathBuf,
+    /// Output mesh; the format follows the extension: .vtu, .msh (Gmsh 4.1), .mesh (Medit), .obj, .ply.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Which region to mesh: interior, exterior (out to the root box) or both (tagged 1 and 2).
+    #[arg(long, default_value = "interior")]
+    region: RegionSelection,
+    /// Deepest tree level the size function may reach.
+    #[arg(long)]
+    max_level: Option<u8>,
+    /// Every cell is refined at least to this level.
+    #[arg(long)]
+    min_level: Option<u8>,
+    /// Geometric tolerance relative to the input's bounding-box diagonal (2D: chord error of
+    /// the curve sampling; 3D: feature-sensitive error threshold).
+    #[arg(long)]
+    tolerance: Option<f64>,
+    /// Write a JSON quality report here.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Skip the quality stage (vertex moves after connect).
+    #[arg(long)]
+    no_quality: bool,
+    /// Do not insert extra minimizers.
+    #[arg(long)]
+    no_extra_minimizers: bool,
+}
+
+impl Common {
+    fn options(&self, dimension: usize) -> Options {
+        let mut options = if dimension == 2 { Options::default() } else { Options::default_3d() };
+        options.region = self.region;
+        if let Some(level) = self.max_level {
+            options.max_level = level;
+            options.min_level = options.min_level.min(level);
+        }
+        if let Some(level) = self.min_level {
+            options.min_level = level;
+        }
+        if let Some(t) = self.tolerance {
+            options.tolerance = t;
+        }
+        options.threads = self.threads;
+        options.quality = !self.no_quality;
+        options.extra_minimizers = !self.no_extra_minimizers;
+        options
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let outcome = match &cli.command {
+        Command::Tri(args) => run(args, 2),
+        Command::Tet(args) => run(args, 3),
+    };
+    match outcome {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("dcmesh: error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: &Common, dimension: usize) -> Result<(), String> {
+    if !dcmesh::io::is_mesh_format(&args.output) {
+        return Err(format!(
+            "{}: unknown output format (expected .vtu, .msh, .mesh, .obj or .ply)",
+            args.output.display()
+        ));
+    }
+    let options = args.options(dimension);
+    let start = std::time::Instant::now();
+    let show = |e: Error| e.to_string();
+    if dimension == 2 {
+        let contours = dcmesh::io::read_contours(&args.input).map_err(show)?;
+        let result = dcmesh::tri::mesh_contours(&contours, &options)
+            .map_err(|e| show(e.in_file(&args.input)))?;
+        finish(args, &options, &result, start, "triangles")
+    } else {
+        let surface = dcmesh::io::read_surface(&args.input).map_err(show)?;
+        let result = dcmesh::tet::mesh_surface(surface, &options)
+            .map_err(|e| show(e.in_file(&args.input)))?;
+        finish(args, &options, &result, start, "tetrahedra")
+    }
+}
+
+fn finish<const N: usize>(
+    args: &Common,
+    options: &Options,
+    result: &MeshResult<N>,
+    start: std::time::Instant,
+    noun: &str,
+) -> Result<(), String> {
+    if result.mesh.is_empty() {
+        return Err(format!(
+            "{}: the {} region has no elements",
+            args.input.display(),
+            serde_json::to_value(options.region).unwrap().as_str().unwrap_or("selected")
+        ));
+    }
+    let report = result.report();
+    if let Some(path) = &args.report {
+        write_report(path, args, options, &report).map_err(|e| e.to_string())?;
+    }
+    if !report.valid {
+        return Err(format!(
+            "{}: the mesh failed its invariant check, nothing written: {}",
+            args.input.display(),
+            report.problems.join("; ")
+        ));
+    }
+    dcmesh::io::write_mesh(&args.output, &result.mesh).map_err(|e| e.to_string())?;
+    if !args.quiet {
+        let range = |lo: Option<f64>, hi: Option<f64>| {
+            format!("[{:.2}°, {:.2}°]", lo.unwrap_or(f64::NAN), hi.unwrap_or(f64::NAN))
+        };
+        println!(
+            "{}: {} {} ({} inside, {} outside), {} vertices, angles {} (target [{}°, {}°]), hausdorff {:.2e} of the diagonal, {:.3} s",
+            args.output.display(),
+            report.elements,
+            noun,
+            report.interior_elements,
+            report.exterior_elements,
+            report.vertices,
+            range(report.angle_min_deg, report.angle_max_deg),
+            report.target_deg.0,
+            report.target_deg.1,
+            report.hausdorff_rel,
+            start.elapsed().as_secs_f64()
+        );
+    }
+    Ok(())
+}
+
+use std::io::Write as _;
+
+fn write_report(
+    path: &Path,
+    args: &Common,
+    options: &Options,
+    report: &dcmesh::Report,
+) -> dcmesh::Result<()> {
+    let mut value = serde_json::to_value(report).expect("reports serialize");
+    if let Some(map) = value.as_object_mut() {
+        map.insert("input".into(), args.input.display().to_string().into());
+        map.insert("output".into(), args.output.display().to_string().into());
+        map.insert("options".into(), serde_json::to_value(options).expect("options serialize"));
+    }
+    dcmesh::io::write_atomic(path, |w| {
+        serde_json::to_writer_pretty(&mut *w, &value)?;
+        writeln!(w)
+    })
+}
+

@@ -1,0 +1,43 @@
+//! The one error type of the crate: every failure names the file (when there is one) and the problem.
+
+use std::path::PathBuf;
+
+/// What went wrong, with enough context for a user to fix it.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file was read but its content is not valid for its format.
+    #[error("{}: {message}", path.display())]
+    Parse { path: PathBuf, message: String },
+    /// The geometry is readable but unusable: empty, open, self-intersecting, NaN, degenerate...
+    #[error("{}: {message}", path.display())]
+    InvalidInput { path: PathBuf, message: String },
+    /// Geometry handed in through the library API is unusable.
+    #[error("invalid geometry: {0}")]
+    Geometry(String),
+    /// An option is out of range or two options contradict each other.
+    #[error("invalid option: {0}")]
+    Options(String),
+}
+
+impl Error {
+    /// Attaches a path to a [`Error::Geometry`] error found while checking a file's content.
+    pub fn in_file(self, path: impl Into<PathBuf>) -> Error {
+        match self {
+            Error::Geometry(message) => Error::InvalidInput {
+                path: path.into(),
+                message,
+            },
+            other => other,
+        }
+    }
+}
+
+/// Result with the crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

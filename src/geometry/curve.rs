@@ -1,0 +1,706 @@
+//! The 2D boundary: closed polylines sampled from the input contours, with the queries the
+//! quadtree mesher needs (closest point, inside test, segment-box overlap, spacing s(i)).
+
+use glam::{DVec2, DVec3};
+
+use super::contour::{Contour, Segment};
+
+/// How finely curved contour pieces are sampled (paper §3.1).
+#[derive(Clone, Copy, Debug)]
+pub struct Sampling {
+    /// Largest turn between neighbouring chords, in degrees (the paper's ε <= 10°).
+    pub max_turn_deg: f64,
+    /// Largest distance between a chord and the curve it replaces (the paper's δ), absolute.
+    pub chord_error: f64,
+}
+
+/// Samples each contour into a closed polyline: lines keep their ends; Bézier pieces are split
+/// until the tangent turns at most ε over a piece and the chord error is below δ.
+pub fn sample_contours(contours: &[Contour], sampling: Sampling) -> Vec<Vec<DVec2>> {
+    let max_turn = sampling.max_turn_deg.to_radians();
+    contours
+        .iter()
+        .map(|contour| {
+            let mut points = Vec::new();
+            for segment in &contour.segments {
+                points.push(segment.start());
+                if !matches!(segment, Segment::Line(..)) {
+                    subdivide(segment, 0.0, 1.0, max_turn, sampling.chord_error, 0, &mut points);
+                }
+            }
+            points
+        })
+        .collect()
+}
+
+fn tangent(segment: &Segment, t: f64) -> DVec2 {
+    let s = 1.0 - t;
+    let d = match *segment {
+        Segment::Line(a, b) => b - a,
+        Segment::Quad(a, b, c) => (b - a) * (2.0 * s) + (c - b) * (2.0 * t),
+        Segment::Cubic(a, b, c, d) => {
+            (b - a) * (3.0 * s * s) + (c - b) * (6.0 * s * t) + (d - c) * (3.0 * t * t)
+        }
+    };
+    if d.length_squared() > 0.0 {
+        d
+    } else {
+        // A control point coincides with an end: look slightly inside.
+        segment.eval((t + 1e-6).min(1.0)) - segment.eval((t - 1e-6).max(0.0))
+    }
+}
+
+/// Pushes the interior sample points of `segment` on (t0, t1) and the point at t1 unless t1 = 1.
+fn subdivide(
+    segment: &Segment,
+    t0: f64,
+    t1: f64,
+    max_turn: f64,
+    chord_error: f64,
+    depth: u32,
+    out: &mut Vec<DVec2>,
+) {
+    let (a, b) = (segment.eval(t0), segment.eval(t1));
+    let tm = 0.5 * (t0 + t1);
+    let turn = tangent(segment, t0).angle_to(tangent(segment, t1)).abs();
+    let error = (0..3)
+        .map(|k| {
+            let p = segment.eval(t0 + (t1 - t0) * (k as f64 + 1.0) / 4.0);
+            distance_to_segment(p, a, b)
+        })
+        .fold(0.0, f64::max);
+    if depth < 18 && (turn > max_turn || error > chord_error) {
+        subdivide(segment, t0, tm, max_turn, chord_error, depth + 1, out);
+        subdivide(segment, tm, t1, max_turn, chord_error, depth + 1, out);
+    } else if t1 < 1.0 {
+        out.push(b);
+    }
+}
+
+/// Distance from `p` to the segment `ab`.
+pub fn distance_to_segment(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+    (p - closest_on_segment(p, a, b)).length()
+}
+
+/// The point of segment `ab` closest to `p`.
+pub fn closest_on_segment(p: DVec2, a: DVec2, b: DVec2) -> DVec2 {
+    let d = b - a;
+    let len2 = d.length_squared();
+    if len2 == 0.0 {
+        return a;
+    }
+    let t = ((p - a).dot(d) / len2).clamp(0.0, 1.0);
+    a + d * t
+}
+
+/// The closest point of the curve to a query, with the side it lies on.
+#[derive(Clone, Copy, Debug)]
+pub struct CurveHit {
+    pub point: DVec2,
+    pub distance: f64,
+    pub segment: u32,
+}
+
+/// Closed polylines with a segment index. Built by [`Curve::new`], which rejects unusable input.
+#[derive(Clone, Debug)]
+pub struct Curve {
+    /// All sample points, loop after loop.
+    pub points: Vec<DVec2>,
+    /// Segment i joins `points[segments[i][0]]` to `points[segments[i][1]]`.
+    pub segments: Vec<[u32; 2]>,
+    /// Loop (component) of each segment.
+    pub segment_loop: Vec<u32>,
+    /// Start of each loop in `points`, plus the total at the end.
+    pub loop_starts: Vec<u32>,
+    /// s(i) of the paper for the vertices chosen as size samples X (distance to the nearest
+    /// other sample); infinite for the other vertices.
+    pub spacing: Vec<f64>,
+    /// Lower and upper corner of the bounding box.
+    pub min: DVec2,
+    pub max: DVec2,
+    bands: ScanBands,
+    grid: SegmentGrid,
+}
+
+impl Curve {
+    /// Builds the curve from closed polylines, dropping repeated points; fails on empty input,
+    /// NaN, degenerate loops and self-intersections (with a message saying where). The size
+    /// samples X are chosen among the vertices by `sampling` (see [`decompose`]).
+    pub fn new(loops: Vec<Vec<DVec2>>, sampling: Sampling) -> Result<Curve, String> {
+        let mut all: Vec<DVec2> = loops.iter().flatten().copied().collect();
+        if all.is_empty() {
+            return Err("the input has no outline".into());
+        }
+        if let Some(p) = all.iter().find(|p| !p.is_finite()) {
+            return Err(format!("a coordinate is not a finite number ({}, {})", p.x, p.y));
+        }
+        let (min, max) = all.iter().fold((all[0], all[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+        let diagonal = (max - min).length();
+        if diagonal <= 0.0 {
+            return Err("the outline has zero extent".into());
+        }
+        let eps = diagonal * 1e-12;
+        all.clear();
+        let mut segments = Vec::new();
+        let mut segment_loop = Vec::new();
+        let mut loop_starts = vec![0u32];
+        for (index, mut ring) in loops.into_iter().enumerate() {
+            ring.dedup_by(|a, b| (*a - *b).length() <= eps);
+            while ring.len() > 1 && (ring[0] - ring[ring.len() - 1]).length() <= eps {
+                ring.pop();
+            }
+            if ring.len() < 3 || polygon_area(&ring).abs() <= eps * diagonal {
+                return Err(format!(
+                    "outline {} is degenerate (fewer than 3 distinct points or no area)",
+                    index + 1
+                ));
+            }
+            let start = all.len() as u32;
+            let n = ring.len() as u32;
+            for i in 0..n {
+                segments.push([start + i, start + (i + 1) % n]);
+                segment_loop.push(loop_starts.len() as u32 - 1);
+            }
+            all.extend(ring);
+            loop_starts.push(all.len() as u32);
+        }
+        let grid = SegmentGrid::new(&all, &segments, min, max);
+        if let Some(at) = grid.find_intersection(&all, &segments) {
+            return Err(format!(
+                "the outline intersects itself near ({:.6}, {:.6})",
+                at.x, at.y
+            ));
+        }
+        let bands = ScanBands::new(&all, &segments, min, max);
+        let mut is_sample = vec![false; all.len()];
+        for w in loop_starts.windows(2) {
+            let range = w[0] as usize..w[1] as usize;
+            decompose(&all[range.clone()], sampling, &mut is_sample[range]);
+        }
+        let spacing = nearest_other_sample(&all, &is_sample, &grid, &segments);
+        Ok(Curve {
+            points: all,
+            segments,
+            segment_loop,
+            loop_starts,
+            spacing,
+            min,
+            max,
+            bands,
+            grid,
+        })
+    }
+
+    /// Length of the bounding-box diagonal.
+    pub fn diagonal(&self) -> f64 {
+        (self.max - self.min).length()
+    }
+
+    /// End points of segment `s`.
+    pub fn segment(&self, s: u32) -> (DVec2, DVec2) {
+        let [a, b] = self.segments[s as usize];
+        (self.points[a as usize], self.points[b as usize])
+    }
+
+    /// True when `p` is enclosed by the curve (even-odd rule: holes and islands alternate).
+    pub fn is_inside(&self, p: DVec2) -> bool {
+        self.bands.crossings(p, &self.points, &self.segments) % 2 == 1
+    }
+
+    /// The closest point among `candidates` (segment indices), if any.
+    pub fn closest_among(&self, p: DVec2, candidates: &[u32]) -> Option<CurveHit> {
+        let mut best: Option<CurveHit> = None;
+        for &s in candidates {
+            let (a, b) = self.segment(s);
+            let q = closest_on_segment(p, a, b);
+            let distance = (p - q).length();
+            if best.is_none_or(|h| distance < h.distance) {
+                best = Some(CurveHit {
+                    point: q,
+                    distance,
+                    segment: s,
+                });
+            }
+        }
+        best
+    }
+
+    /// The closest point of the whole curve.
+    pub fn closest(&self, p: DVec2) -> CurveHit {
+        self.grid.closest(p, self)
+    }
+
+    /// Distance to the curve, negative inside.
+    pub fn signed_distance(&self, p: DVec2) -> f64 {
+        let d = self.closest(p).distance;
+        if self.is_inside(p) { -d } else { d }
+    }
+
+    /// Unit normal of segment `s` pointing to the outside.
+    pub fn outward_normal(&self, s: u32, at: DVec2) -> DVec2 {
+        let (a, b) = self.segment(s);
+        let n = DVec2::new(b.y - a.y, a.x - b.x).normalize_or_zero();
+        let probe = (b - a).length().max(self.diagonal() * 1e-9) * 1e-3;
+        if self.is_inside(at + n * probe) { -n } else { n }
+    }
+
+    /// True when segment `s` meets the closed box [lo, hi].
+    pub fn segment_meets_box(&self, s: u32, lo: DVec2, hi: DVec2) -> bool {
+        let (a, b) = self.segment(s);
+        segment_meets_box(a, b, lo, hi)
+    }
+
+    /// The polylines, one per loop.
+    pub fn loops(&self) -> Vec<Vec<DVec2>> {
+        self.loop_starts
+            .windows(2)
+            .map(|w| self.points[w[0] as usize..w[1] as usize].to_vec())
+            .collect()
+    }
+
+    /// Distance from a 3D point (z ignored) to the curve: the boundary check in tests.
+    pub fn distance3(&self, p: DVec3) -> f64 {
+        self.closest(p.truncate()).distance
+    }
+}
+
+/// The signed area of a closed polygon (positive when counter-clockwise).
+pub fn polygon_area(points: &[DVec2]) -> f64 {
+    let n = points.len();
+    (0..n)
+        .map(|i| points[i].perp_dot(points[(i + 1) % n]))
+        .sum::<f64>()
+        * 0.5
+}
+
+/// Liang-Barsky clipping: does segment ab meet the closed box?
+pub fn segment_meets_box(a: DVec2, b: DVec2, lo: DVec2, hi: DVec2) -> bool {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for axis in 0..2 {
+        let (p, dp, l, h) = (a[axis], d[axis], lo[axis], hi[axis]);
+        if dp == 0.0 {
+            if p < l || p > h {
+                return false;
+            }
+        } else {
+            let (mut ta, mut tb) = ((l - p) / dp, (h - p) / dp);
+            if ta > tb {
+                std::mem::swap(&mut ta, &mut tb);
+            }
+            t0 = t0.max(ta);
+            t1 = t1.min(tb);
+            if t0 > t1 {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Horizontal bands of segments for even-odd ray casting to +x.
+#[derive(Clone, Debug)]
+struct ScanBands {
+    y0: f64,
+    height: f64,
+    bands: Vec<Vec<u32>>,
+}
+
+impl ScanBands {
+    fn new(points: &[DVec2], segments: &[[u32; 2]], min: DVec2, max: DVec2) -> ScanBands {
+        let count = (segments.len() / 4).clamp(1, 4096);
+        let height = ((max.y - min.y) / count as f64).max(f64::MIN_POSITIVE);
+        let mut scan = ScanBands {
+            y0: min.y,
+            height,
+            bands: vec![Vec::new(); count],
+        };
+        for (s, &[a, b]) in segments.iter().enumerate() {
+            let (ya, yb) = (points[a as usize].y, points[b as usize].y);
+            let (lo, hi) = (scan.band_of(ya.min(yb)), scan.band_of(ya.max(yb)));
+            for band in &mut scan.bands[lo..=hi] {
+                band.push(s as u32);
+            }
+        }
+        scan
+    }
+
+    /// The band of height y; the same rounding for registering and for querying, so that a
+    /// query exactly on a band edge sees the segments ending there.
+    fn band_of(&self, y: f64) -> usize {
+        (((y - self.y0) / self.height).floor().max(0.0) as usize).min(self.bands.len() - 1)
+    }
+
+    fn crossings(&self, p: DVec2, points: &[DVec2], segments: &[[u32; 2]]) -> usize {
+        if !(p.y >= self.y0 && p.y <= self.y0 + self.height * self.bands.len() as f64) {
+            return 0;
+        }
+        self.bands[self.band_of(p.y)]
+            .iter()
+            .filter(|&&s| {
+                let [a, b] = segments[s as usize];
+                let (a, b) = (points[a as usize], points[b as usize]);
+                // Half-open rule in y so a vertex on the ray counts once.
+                if (a.y > p.y) == (b.y > p.y) {
+                    return false;
+                }
+                let x = a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x);
+                x > p.x
+            })
+            .count()
+    }
+}
+
+/// A uniform grid of segments for closest-point and intersection queries.
+#[derive(Clone, Debug)]
+struct SegmentGrid {
+    origin: DVec2,
+    cell: f64,
+    dims: [usize; 2],
+    cells: Vec<Vec<u32>>,
+}
+
+impl SegmentGrid {
+    fn new(points: &[DVec2], segments: &[[u32; 2]], min: DVec2, max: DVec2) -> SegmentGrid {
+        let extent = (max - min).max(DVec2::splat((max - min).max_element() * 1e-3));
+        let cell = (extent.x * extent.y / segments.len().max(1) as f64).sqrt() * 2.0;
+        let dims = [
+            ((extent.x / cell).ceil() as usize).clamp(1, 2048),
+            ((extent.y / cell).ceil() as usize).clamp(1, 2048),
+        ];
+        let cell = (extent.x / dims[0] as f64).max(extent.y / dims[1] as f64);
+        let mut grid = SegmentGrid {
+            origin: min,
+            cell,
+            dims,
+            cells: vec![Vec::new(); dims[0] * dims[1]],
+        };
+        for (s, &[a, b]) in segments.iter().enumerate() {
+            let (a, b) = (points[a as usize], points[b as usize]);
+            let (lo, hi) = (grid.index(a.min(b)), grid.index(a.max(b)));
+            for y in lo[1]..=hi[1] {
+                for x in lo[0]..=hi[0] {
+                    let (clo, chi) = grid.cell_box(x, y);
+                    if segment_meets_box(a, b, clo, chi) {
+                        grid.cells[y * dims[0] + x].push(s as u32);
+                    }
+                }
+            }
+        }
+        grid
+    }
+
+    fn index(&self, p: DVec2) -> [usize; 2] {
+        let q = (p - self.origin) / self.cell;
+        [
+            (q.x.floor().max(0.0) as usize).min(self.dims[0] - 1),
+            (q.y.floor().max(0.0) as usize).min(self.dims[1] - 1),
+        ]
+    }
+
+    fn cell_box(&self, x: usize, y: usize) -> (DVec2, DVec2) {
+        let lo = self.origin + DVec2::new(x as f64, y as f64) * self.cell;
+        let pad = self.cell * 1e-9;
+        (lo - pad, lo + DVec2::splat(self.cell) + pad)
+    }
+
+    /// Ring search outwards until the best hit is closer than the unexplored rings.
+    fn closest(&self, p: DVec2, curve: &Curve) -> CurveHit {
+        let [cx, cy] = self.index(p);
+        let outside = ((p - self.origin) / self.cell)
+            .abs()
+            .max_element()
+            .max(0.0);
+        let mut best: Option<CurveHit> = None;
+        let max_ring = self.dims[0].max(self.dims[1]) + outside as usize + 1;
+        for ring in 0..=max_ring {
+            let x0 = cx.saturating_sub(ring);
+            let y0 = cy.saturating_sub(ring);
+            let x1 = (cx + ring).min(self.dims[0] - 1);
+            let y1 = (cy + ring).min(self.dims[1] - 1);
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let on_ring = x == cx.saturating_sub(ring)
+                        || y == cy.saturating_sub(ring)
+                        || x == cx + ring
+                        || y == cy + ring;
+                    if ring > 0 && !on_ring {
+                        continue;
+                    }
+                    if let Some(hit) = curve.closest_among(p, &self.cells[y * self.dims[0] + x])
+                        && best.is_none_or(|b| hit.distance < b.distance)
+                    {
+                        best = Some(hit);
+                    }
+                }
+            }
+            if let Some(b) = best {
+                // Everything beyond this ring is at least `ring * cell` away from p's cell.
+                if b.distance <= ring as f64 * self.cell {
+                    break;
+                }
+            }
+        }
+        best.unwrap_or_else(|| {
+            curve
+                .closest_among(p, &(0..curve.segments.len() as u32).collect::<Vec<_>>())
+                .expect("a curve has segments")
+        })
+    }
+
+    /// Some point where two segments that are not neighbours in a loop meet, if any.
+    fn find_intersection(&self, points: &[DVec2], segments: &[[u32; 2]]) -> Option<DVec2> {
+        use rayon::prelude::*;
+        self.cells.par_iter().find_map_any(|cell| {
+            for (i, &s) in cell.iter().enumerate() {
+                for &t in &cell[i + 1..] {
+                    let ([a, b], [c, d]) = (segments[s as usize], segments[t as usize]);
+                    let shared = [a == c, a == d, b == c, b == d];
+                    let (pa, pb, pc, pd) = (
+                        points[a as usize],
+                        points[b as usize],
+                        points[c as usize],
+                        points[d as usize],
+                    );
+                    if shared.iter().any(|&x| x) {
+                        // Neighbours: only a fold-back (collinear overlap) is an intersection.
+                        let (common, other1, other2) = if a == c {
+                            (pa, pb, pd)
+                        } else if a == d {
+                            (pa, pb, pc)
+                        } else if b == c {
+                            (pb, pa, pd)
+                        } else {
+                            (pb, pa, pc)
+                        };
+                        let u = other1 - common;
+                        let v = other2 - common;
+                        if orient(common, other1, other2) == 0.0 && u.dot(v) > 0.0 {
+                            return Some(common);
+                        }
+                        continue;
+                    }
+                    if segments_intersect(pa, pb, pc, pd) {
+                        return Some((pa + pb) * 0.5);
+                    }
+                }
+            }
+            None
+        })
+    }
+}
+
+fn orient(a: DVec2, b: DVec2, c: DVec2) -> f64 {
+    robust::orient2d(
+        robust::Coord { x: a.x, y: a.y },
+        robust::Coord { x: b.x, y: b.y },
+        robust::Coord { x: c.x, y: c.y },
+    )
+}
+
+/// Exact test: do the closed segments ab and cd share a point?
+pub fn segments_intersect(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> bool {
+    let (o1, o2) = (orient(a, b, c), orient(a, b, d));
+    let (o3, o4) = (orient(c, d, a), orient(c, d, b));
+    if o1 * o2 < 0.0 && o3 * o4 < 0.0 {
+        return true;
+    }
+    let on = |p: DVec2, q: DVec2, r: DVec2, o: f64| {
+        o == 0.0 && r.x >= p.x.min(q.x) && r.x <= p.x.max(q.x) && r.y >= p.y.min(q.y) && r.y <= p.y.max(q.y)
+    };
+    on(a, b, c, o1) || on(a, b, d, o2) || on(c, d, a, o3) || on(c, d, b, o4)
+}
+
+/// Chooses the size samples X of one closed polyline (paper §3.1): walking along it, the next
+/// sample is the farthest vertex such that the polyline turns at most ε and stays within δ of
+/// the chord in between. Vertices where the polyline itself turns more than ε (corners) are
+/// always samples.
+pub fn decompose(points: &[DVec2], sampling: Sampling, is_sample: &mut [bool]) {
+    let n = points.len();
+    let max_turn = sampling.max_turn_deg.to_radians();
+    let dir = |i: usize| points[(i + 1) % n] - points[i % n];
+    let turn_at = |i: usize| dir((i + n - 1) % n).angle_to(dir(i)).abs();
+    let corners: Vec<usize> = (0..n).filter(|&i| turn_at(i) > max_turn).collect();
+    let start = corners.first().copied().unwrap_or(0);
+    let mut i = start;
+    loop {
+        is_sample[i % n] = true;
+        let mut j = i + 1;
+        while j < start + n {
+            let next = j + 1;
+            if turn_at(j % n) > max_turn || dir(i % n).angle_to(dir(j % n)).abs() > max_turn {
+                break;
+            }
+            let (a, b) = (points[i % n], points[next % n]);
+            let within = (i + 1..next)
+                .all(|k| distance_to_segment(points[k % n], a, b) <= sampling.chord_error);
+            if !within {
+                break;
+            }
+            j = next;
+        }
+        if j >= start + n {
+            break;
+        }
+        i = j;
+    }
+}
+
+/// s(i): the distance from each size sample to its nearest other sample, found through the
+/// segment grid (samples are segment ends); infinite for vertices that are not samples.
+fn nearest_other_sample(
+    points: &[DVec2],
+    is_sample: &[bool],
+    grid: &SegmentGrid,
+    segments: &[[u32; 2]],
+) -> Vec<f64> {
+    use rayon::prelude::*;
+    (0..points.len())
+        .into_par_iter()
+        .map(|i| {
+            if !is_sample[i] {
+                return f64::INFINITY;
+            }
+            let p = points[i];
+            let [cx, cy] = grid.index(p);
+            let mut best = f64::INFINITY;
+            for ring in 0..=grid.dims[0].max(grid.dims[1]) {
+                for y in cy.saturating_sub(ring)..=(cy + ring).min(grid.dims[1] - 1) {
+                    for x in cx.saturating_sub(ring)..=(cx + ring).min(grid.dims[0] - 1) {
+                        if ring > 0
+                            && x != cx.saturating_sub(ring)
+                            && x != cx + ring
+                            && y != cy.saturating_sub(ring)
+                            && y != cy + ring
+                        {
+                            continue;
+                        }
+                        for &s in &grid.cells[y * grid.dims[0] + x] {
+                            for &j in &segments[s as usize] {
+                                if j as usize != i && is_sample[j as usize] {
+                                    best = best.min((points[j as usize] - p).length());
+                                }
+                            }
+                        }
+                    }
+                }
+                if best <= ring as f64 * grid.cell {
+                    break;
+                }
+            }
+            best
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FINE: Sampling = Sampling {
+        max_turn_deg: 10.0,
+        chord_error: 1e-3,
+    };
+
+    fn square(size: f64, at: DVec2) -> Vec<DVec2> {
+        vec![
+            at,
+            at + DVec2::new(size, 0.0),
+            at + DVec2::new(size, size),
+            at + DVec2::new(0.0, size),
+        ]
+    }
+
+    #[test]
+    fn inside_follows_even_odd() {
+        let curve = Curve::new(vec![square(4.0, DVec2::ZERO), square(2.0, DVec2::ONE)], FINE).unwrap();
+        assert!(curve.is_inside(DVec2::new(0.5, 0.5)));
+        assert!(!curve.is_inside(DVec2::new(2.0, 2.0)));
+        assert!(!curve.is_inside(DVec2::new(5.0, 2.0)));
+    }
+
+    #[test]
+    fn closest_matches_brute_force() {
+        let ring: Vec<DVec2> = (0..97)
+            .map(|i| {
+                let t = i as f64 / 97.0 * std::f64::consts::TAU;
+                DVec2::new(t.cos(), 0.5 * t.sin()) * (1.0 + 0.2 * (5.0 * t).cos())
+            })
+            .collect();
+        let curve = Curve::new(vec![ring], FINE).unwrap();
+        let all: Vec<u32> = (0..curve.segments.len() as u32).collect();
+        for k in 0..200 {
+            let p = DVec2::new((k as f64 * 0.37).sin() * 2.0, (k as f64 * 0.91).cos() * 1.5);
+            let fast = curve.closest(p).distance;
+            let slow = curve.closest_among(p, &all).unwrap().distance;
+            assert!((fast - slow).abs() < 1e-12, "{p}: {fast} vs {slow}");
+        }
+    }
+
+    #[test]
+    fn rejects_self_intersection_and_nan() {
+        let bow = vec![
+            DVec2::ZERO,
+            DVec2::new(1.0, 1.0),
+            DVec2::new(1.0, 0.0),
+            DVec2::new(0.0, 1.0),
+        ];
+        assert!(Curve::new(vec![bow], FINE).unwrap_err().contains("intersects itself"));
+        let nan = vec![DVec2::ZERO, DVec2::X, DVec2::new(f64::NAN, 1.0)];
+        assert!(Curve::new(vec![nan], FINE).unwrap_err().contains("finite"));
+        let overlapping = vec![square(2.0, DVec2::ZERO), square(2.0, DVec2::ONE)];
+        assert!(Curve::new(overlapping, FINE).is_err());
+        assert!(Curve::new(vec![], FINE).is_err());
+    }
+
+    #[test]
+    fn beziers_are_sampled_within_tolerance() {
+        let c = Segment::Cubic(
+            DVec2::ZERO,
+            DVec2::new(0.0, 1.0),
+            DVec2::new(1.0, 1.0),
+            DVec2::new(1.0, 0.0),
+        );
+        let contour = Contour {
+            segments: vec![c, Segment::Line(DVec2::new(1.0, 0.0), DVec2::ZERO)],
+        };
+        let sampling = Sampling {
+            max_turn_deg: 10.0,
+            chord_error: 1e-3,
+        };
+        let loops = sample_contours(&[contour], sampling);
+        let pts = &loops[0];
+        assert!(pts.len() > 18, "a half-turn at 10 degrees needs >= 18 chords");
+        for w in pts.windows(3).take(pts.len() - 3) {
+            let turn = (w[1] - w[0]).angle_to(w[2] - w[1]).abs().to_degrees();
+            assert!(turn <= 10.5, "turn {turn}");
+        }
+    }
+
+    #[test]
+    fn decomposition_keeps_corners_and_thins_smooth_runs() {
+        let circle: Vec<DVec2> = (0..720)
+            .map(|i| {
+                let t = i as f64 / 720.0 * std::f64::consts::TAU;
+                DVec2::new(t.cos(), t.sin())
+            })
+            .collect();
+        let curve = Curve::new(vec![circle], FINE).unwrap();
+        let samples = curve.spacing.iter().filter(|s| s.is_finite()).count();
+        // 10 degrees of turn per chord at most, and the chord error of 1e-3 allows ~10 degrees too.
+        assert!((36..=80).contains(&samples), "{samples} samples");
+    }
+
+    #[test]
+    fn spacing_sees_other_parts_of_the_curve() {
+        // A thin rectangle: the corners are 0.1 apart across the gap.
+        let thin = vec![
+            DVec2::ZERO,
+            DVec2::new(10.0, 0.0),
+            DVec2::new(10.0, 0.1),
+            DVec2::new(0.0, 0.1),
+        ];
+        let curve = Curve::new(vec![thin], FINE).unwrap();
+        assert!(curve.spacing.iter().all(|&s| (s - 0.1).abs() < 1e-12));
+    }
+}

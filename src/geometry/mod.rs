@@ -1,0 +1,73 @@
+//! Input geometry and the queries the mesher asks of it; knows nothing of the ECS.
+
+pub mod contour;
+pub mod curve;
+pub mod surface;
+
+use glam::DVec3;
+
+/// The closest boundary point to a query.
+#[derive(Clone, Copy, Debug)]
+pub struct BoundaryHit {
+    pub point: DVec3,
+    pub distance: f64,
+    pub primitive: u32,
+}
+
+/// What the dimension-independent stages ask of the input boundary (a curve in 2D, a surface
+/// in 3D). Primitives are segments or triangles, numbered from 0.
+pub trait Boundary: Send + Sync + 'static {
+    /// Number of primitives.
+    fn primitive_count(&self) -> usize;
+    /// The closest point among `primitives`, if the list is not empty.
+    fn closest_among(&self, p: DVec3, primitives: &[u32]) -> Option<BoundaryHit>;
+    /// Distance from `p` to the whole boundary.
+    fn distance(&self, p: DVec3) -> f64;
+    /// True when `p` is enclosed by the boundary.
+    fn is_inside(&self, p: DVec3) -> bool;
+    /// True when the primitive meets the closed box [lo, hi].
+    fn primitive_meets_box(&self, primitive: u32, lo: DVec3, hi: DVec3) -> bool;
+    /// Lower and upper corner of the bounding box.
+    fn bounds(&self) -> (DVec3, DVec3);
+    /// Symmetric Hausdorff distance between the boundary and mesh faces (segments in 2D,
+    /// triangles in 3D, as point lists), absolute.
+    fn hausdorff(&self, faces: &[Vec<DVec3>]) -> f64;
+}
+
+impl Boundary for curve::Curve {
+    fn primitive_count(&self) -> usize {
+        self.segments.len()
+    }
+
+    fn closest_among(&self, p: DVec3, primitives: &[u32]) -> Option<BoundaryHit> {
+        curve::Curve::closest_among(self, p.truncate(), primitives).map(|h| BoundaryHit {
+            point: h.point.extend(0.0),
+            distance: h.distance,
+            primitive: h.segment,
+        })
+    }
+
+    fn distance(&self, p: DVec3) -> f64 {
+        self.closest(p.truncate()).distance
+    }
+
+    fn is_inside(&self, p: DVec3) -> bool {
+        curve::Curve::is_inside(self, p.truncate())
+    }
+
+    fn primitive_meets_box(&self, primitive: u32, lo: DVec3, hi: DVec3) -> bool {
+        self.segment_meets_box(primitive, lo.truncate(), hi.truncate())
+    }
+
+    fn bounds(&self) -> (DVec3, DVec3) {
+        (self.min.extend(0.0), self.max.extend(0.0))
+    }
+
+    fn hausdorff(&self, faces: &[Vec<DVec3>]) -> f64 {
+        let segments: Vec<[glam::DVec2; 2]> = faces
+            .iter()
+            .map(|f| [f[0].truncate(), f[1].truncate()])
+            .collect();
+        crate::check::hausdorff_2d(&segments, &self.loops())
+    }
+}

@@ -1,0 +1,167 @@
+//! Reading inputs and writing meshes, one file per format; the format is chosen by extension.
+//!
+//! Every writer goes through [`write_atomic`]: the output appears complete or not at all.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::geometry::contour::Contour;
+use crate::geometry::surface::Surface;
+use crate::mesh::Mesh;
+
+pub mod geojson;
+pub mod gltf;
+pub mod medit;
+pub mod msh;
+pub mod obj;
+pub mod off;
+pub mod ply;
+pub mod stl;
+pub mod svg;
+pub mod vtu;
+
+/// Lower-case extension of `path`, or "" when it has none.
+pub fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
+fn read_text(path: &Path) -> Result<String> {
+    let bytes = read_bytes(path)?;
+    String::from_utf8(bytes).map_err(|_| Error::Parse {
+        path: path.to_owned(),
+        message: "the file is not UTF-8 text".into(),
+    })
+}
+
+fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_owned(),
+        source,
+    })
+}
+
+/// Reads the closed outlines of a 2D input: `.svg`, or `.geojson` / `.json`.
+pub fn read_contours(path: &Path) -> Result<Vec<Contour>> {
+    let contours = match extension(path).as_str() {
+        "svg" => svg::read(path, &read_text(path)?)?,
+        "geojson" | "json" => geojson::read(path, &read_text(path)?)?,
+        other => {
+            return Err(Error::Parse {
+                path: path.to_owned(),
+                message: format!("unknown 2D input format '.{other}' (expected .svg, .geojson or .json)"),
+            });
+        }
+    };
+    if contours.is_empty() {
+        return Err(Error::InvalidInput {
+            path: path.to_owned(),
+            message: "no closed outline found".into(),
+        });
+    }
+    Ok(contours)
+}
+
+/// Reads a closed triangle surface: `.obj`, `.gltf`, `.glb`, `.stl` or `.off`.
+/// The surface is not validated here; see [`Surface::validate`].
+pub fn read_surface(path: &Path) -> Result<Surface> {
+    let surface = match extension(path).as_str() {
+        "obj" => obj::read(path)?,
+        "gltf" | "glb" => gltf::read(path)?,
+        "stl" => stl::read(path, &read_bytes(path)?)?,
+        "off" => off::read(path, &read_text(path)?)?,
+        other => {
+            return Err(Error::Parse {
+                path: path.to_owned(),
+                message: format!(
+                    "unknown surface format '.{other}' (expected .obj, .gltf, .glb, .stl or .off)"
+                ),
+            });
+        }
+    };
+    Ok(surface)
+}
+
+/// Writes `mesh` in the format given by the extension of `path`:
+/// `.vtu`, `.msh` (Gmsh 4.1), `.mesh` (Medit), `.obj` or `.ply`.
+pub fn write_mesh<const N: usize>(path: &Path, mesh: &Mesh<N>) -> Result<()> {
+    let ext = extension(path);
+    let writer: fn(&mut dyn Write, &Mesh<N>) -> std::io::Result<()> = match ext.as_str() {
+        "vtu" => vtu::write,
+        "msh" => msh::write,
+        "mesh" => medit::write,
+        "obj" => obj::write,
+        "ply" => ply::write,
+        other => {
+            return Err(Error::Options(format!(
+                "{}: unknown output format '.{other}' (expected .vtu, .msh, .mesh, .obj or .ply)",
+                path.display()
+            )));
+        }
+    };
+    write_atomic(path, |w| writer(w, mesh))
+}
+
+/// True when [`write_mesh`] knows the extension of `path`.
+pub fn is_mesh_format(path: &Path) -> bool {
+    matches!(extension(path).as_str(), "vtu" | "msh" | "mesh" | "obj" | "ply")
+}
+
+/// Writes through `write` into a temporary file beside `path`, then renames it over `path`,
+/// so that a failure never leaves a half-written output behind.
+pub fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
+    let io_error = |source| Error::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| Error::Options(format!("{}: not a file path", path.display())))?;
+    let mut temp_name = std::ffi::OsString::from(".");
+    temp_name.push(file_name);
+    temp_name.push(format!(".{}.tmp", std::process::id()));
+    let temp: PathBuf = path.with_file_name(temp_name);
+    let result = (|| {
+        let mut out = BufWriter::with_capacity(1 << 20, File::create(&temp)?);
+        write(&mut out)?;
+        out.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+        std::fs::rename(&temp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temp);
+    }
+    result.map_err(io_error)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failed_write_leaves_no_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.vtu");
+        let result = write_atomic(&path, |w| {
+            w.write_all(b"partial")?;
+            Err(std::io::Error::other("boom"))
+        });
+        assert!(result.is_err());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn write_replaces_atomically() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.txt");
+        write_atomic(&path, |w| w.write_all(b"hello")).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"hello");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+}

@@ -1,0 +1,117 @@
+//! User options shared by the 2D and 3D meshers.
+
+use crate::error::{Error, Result};
+use crate::mesh::Region;
+
+/// Which side(s) of the boundary to mesh.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RegionSelection {
+    /// Only the region enclosed by the input (the default).
+    #[default]
+    Interior,
+    /// Only the region between the input and the root box.
+    Exterior,
+    /// Both, tagged 1 (inside) and 2 (outside), sharing their boundary vertices.
+    Both,
+}
+
+impl RegionSelection {
+    /// True when elements of `region` are kept.
+    pub fn keeps(self, region: Region) -> bool {
+        match self {
+            RegionSelection::Interior => region == Region::Interior,
+            RegionSelection::Exterior => region == Region::Exterior,
+            RegionSelection::Both => true,
+        }
+    }
+}
+
+impl std::str::FromStr for RegionSelection {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "interior" => Ok(RegionSelection::Interior),
+            "exterior" => Ok(RegionSelection::Exterior),
+            "both" => Ok(RegionSelection::Both),
+            other => Err(format!(
+                "unknown region '{other}' (expected interior, exterior or both)"
+            )),
+        }
+    }
+}
+
+/// Options of a meshing run. `Options::default()` gives a sensible mesh for any input.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Options {
+    /// Region(s) to output.
+    pub region: RegionSelection,
+    /// Deepest level that refinement for the size function may reach (the root is level 0).
+    pub max_level: u8,
+    /// Every cell is split at least down to this level.
+    pub min_level: u8,
+    /// Geometric tolerance relative to the bounding-box diagonal: the chord error of the curve
+    /// sampling in 2D, the feature-sensitive ERROR threshold in 3D.
+    pub tolerance: f64,
+    /// Worker threads; 0 uses every core.
+    pub threads: usize,
+    /// Insert extra minimizers in lopsided boundary cells (paper §3.3).
+    pub extra_minimizers: bool,
+    /// Run the quality stage after connect (vertex moves that never invert an element and keep
+    /// boundary vertices on the input).
+    pub quality: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            region: RegionSelection::Interior,
+            max_level: 10,
+            min_level: 3,
+            tolerance: 1e-3,
+            threads: 0,
+            extra_minimizers: true,
+            quality: true,
+        }
+    }
+}
+
+impl Options {
+    /// Defaults for the 3D mesher: the octree grows as the cube of its resolution, so it
+    /// stops four levels earlier than the quadtree.
+    pub fn default_3d() -> Options {
+        Options {
+            max_level: 7,
+            min_level: 3,
+            ..Options::default()
+        }
+    }
+}
+
+/// Deepest level the tree may ever reach, whatever the options.
+pub const LEVEL_LIMIT: u8 = crate::components::keys::MAX_DEPTH - 2;
+
+impl Options {
+    /// Checks ranges; returns a clear message for the first bad option.
+    pub fn validate(&self) -> Result<()> {
+        if self.max_level > LEVEL_LIMIT {
+            return Err(Error::Options(format!(
+                "max-level {} is above the limit {LEVEL_LIMIT}",
+                self.max_level
+            )));
+        }
+        if self.min_level > self.max_level {
+            return Err(Error::Options(format!(
+                "min-level {} is above max-level {}",
+                self.min_level, self.max_level
+            )));
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0 && self.tolerance < 1.0) {
+            return Err(Error::Options(format!(
+                "tolerance {} must be a number in (0, 1)",
+                self.tolerance
+            )));
+        }
+        Ok(())
+    }
+}

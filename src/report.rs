@@ -1,0 +1,133 @@
+//! The outcome of a meshing run and the JSON quality report built from it. Shared by both
+//! dimensions: only the angle kind differs (corner angles in 2D, dihedral angles in 3D).
+
+use std::sync::Arc;
+
+use glam::DVec3;
+use serde::Serialize;
+
+use crate::check::{CheckOptions, MeshCheck, check, region_boundary};
+use crate::geometry::Boundary;
+use crate::mesh::{Mesh, Region};
+use crate::pipeline::StageTiming;
+use crate::systems::quality::QualityOutcome;
+
+/// A finished mesh with what it was built from and how long each stage took.
+pub struct MeshResult<const N: usize> {
+    /// The elements of the selected region(s).
+    pub mesh: Mesh<N>,
+    /// The input boundary the mesh conforms to.
+    pub boundary: Arc<dyn Boundary>,
+    /// Lower and upper corner of the root box (the exterior region reaches it).
+    pub root_box: (DVec3, DVec3),
+    /// Seconds per stage, summed over repair rounds, in stage order.
+    pub stages: Vec<StageTiming>,
+    /// Angle range before and after the quality stage, when it ran.
+    pub quality: Option<QualityOutcome>,
+}
+
+impl<const N: usize> MeshResult<N> {
+    /// Checks DESIGN.md §3 invariants 1-4: boundary vertices must lie within 1e-9 of the
+    /// input's bounding-box diagonal.
+    pub fn check(&self) -> MeshCheck {
+        let (lo, hi) = self.boundary.bounds();
+        let options = CheckOptions::with_domain(self.root_box.0, self.root_box.1)
+            .tolerance(1e-9 * (hi - lo).length());
+        let boundary = self.boundary.clone();
+        let distance = move |p: DVec3| boundary.distance(p);
+        check(&self.mesh, &options, Some(&distance))
+    }
+
+    /// The mesh faces that approximate the input: region-boundary faces not on the root box.
+    pub fn interface_faces(&self) -> Vec<Vec<DVec3>> {
+        let region = if self.mesh.regions.contains(&Region::Interior) {
+            Region::Interior
+        } else {
+            Region::Exterior
+        };
+        let (lo, hi) = self.root_box;
+        let eps = (hi - lo).length() * 1e-9;
+        let on_box = |p: DVec3| {
+            (0..N - 1).any(|a| (p[a] - lo[a]).abs() <= eps || (p[a] - hi[a]).abs() <= eps)
+        };
+        region_boundary(&self.mesh, region)
+            .into_iter()
+            .map(|f| f.iter().map(|&v| self.mesh.vertices[v as usize]).collect::<Vec<_>>())
+            .filter(|f: &Vec<DVec3>| !f.iter().all(|&p| on_box(p)))
+            .collect()
+    }
+
+    /// Hausdorff distance between the mesh boundary and the input, relative to the input's
+    /// bounding-box diagonal.
+    pub fn hausdorff_rel(&self) -> f64 {
+        let (lo, hi) = self.boundary.bounds();
+        self.boundary.hausdorff(&self.interface_faces()) / (hi - lo).length()
+    }
+
+    /// The JSON report.
+    pub fn report(&self) -> Report {
+        let check = self.check();
+        let angles = &check.angles;
+        let finite = |x: f64| if x.is_finite() { Some(x) } else { None };
+        let (min, max) = (finite(angles.min_deg), finite(angles.max_deg));
+        let three_d = N == 4;
+        Report {
+            dimension: N - 1,
+            vertices: self.mesh.vertices.len(),
+            elements: self.mesh.elements.len(),
+            interior_elements: check.interior_elements,
+            exterior_elements: check.exterior_elements,
+            angle_min_deg: min,
+            angle_max_deg: max,
+            histogram: angles.histogram.clone(),
+            dihedral_min_deg: if three_d { min } else { None },
+            dihedral_max_deg: if three_d { max } else { None },
+            dihedral_histogram: three_d.then(|| angles.histogram.clone()),
+            target_deg: angles.target_deg,
+            outside_target: angles.below_target + angles.above_target,
+            hausdorff_rel: self.hausdorff_rel(),
+            valid: check.is_valid(),
+            problems: check.problems(),
+            quality_stage: self.quality,
+            stages: self.stages.clone(),
+            total_seconds: self.stages.iter().map(|s| s.seconds).sum(),
+        }
+    }
+}
+
+/// The quality report written by `--report`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    /// 2 for triangle meshes, 3 for tetrahedral meshes.
+    pub dimension: usize,
+    pub vertices: usize,
+    pub elements: usize,
+    pub interior_elements: usize,
+    pub exterior_elements: usize,
+    /// Smallest and largest corner angle (2D) or dihedral angle (3D), in degrees.
+    pub angle_min_deg: Option<f64>,
+    pub angle_max_deg: Option<f64>,
+    /// Counts of those angles in 1° bins: bin k holds [k, k+1).
+    pub histogram: Vec<u64>,
+    /// 3D only: the same as `angle_*` and `histogram`, under their own names.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dihedral_min_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dihedral_max_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dihedral_histogram: Option<Vec<u64>>,
+    /// The guaranteed range the angles are held to.
+    pub target_deg: (f64, f64),
+    /// How many angles fall outside it.
+    pub outside_target: u64,
+    /// Hausdorff distance between mesh boundary and input over the input's bounding-box diagonal.
+    pub hausdorff_rel: f64,
+    /// True when invariants 1-4 hold; otherwise `problems` says what failed.
+    pub valid: bool,
+    pub problems: Vec<String>,
+    /// Angle range before and after the quality stage.
+    pub quality_stage: Option<QualityOutcome>,
+    /// Wall time per stage.
+    pub stages: Vec<StageTiming>,
+    pub total_seconds: f64,
+}

@@ -1,0 +1,137 @@
+//! Resources: what is global to a run (options, domain, input geometry, indices, output).
+
+use std::sync::Arc;
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use rustc_hash::FxHashMap;
+
+use crate::components::keys::{CellKey, GridKey, ROOT_UNITS};
+use crate::geometry::Boundary;
+use crate::mesh::Mesh;
+use crate::options::Options;
+
+/// The options of the run.
+#[derive(Resource, Clone, Debug)]
+pub struct Settings(pub Options);
+
+/// The root box and the mapping from integer keys to coordinates.
+#[derive(Resource, Clone, Copy, Debug)]
+pub struct Domain {
+    /// 2 (quadtree) or 3 (octree).
+    pub dim: usize,
+    /// Lowest corner of the root cell.
+    pub origin: DVec3,
+    /// Side of the root cell.
+    pub root_size: f64,
+}
+
+impl Domain {
+    /// A square (cube) root around the box [lo, hi], with a margin of a quarter of the largest
+    /// extent on each side so that cells touching the root box never see the boundary.
+    pub fn around(dim: usize, lo: DVec3, hi: DVec3) -> Domain {
+        let extent = (hi - lo).max_element();
+        let root_size = extent * 1.5;
+        let mut origin = (lo + hi) * 0.5 - DVec3::splat(root_size * 0.5);
+        if dim == 2 {
+            origin.z = 0.0;
+        }
+        Domain {
+            dim,
+            origin,
+            root_size,
+        }
+    }
+
+    /// Length of one finest unit.
+    pub fn unit(&self) -> f64 {
+        self.root_size / ROOT_UNITS as f64
+    }
+
+    /// Coordinates of a grid point before it is adjusted.
+    pub fn position(&self, key: GridKey) -> DVec3 {
+        let c = key.coords();
+        let p = self.origin + DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64) * self.unit();
+        if self.dim == 2 { p.with_z(0.0) } else { p }
+    }
+
+    /// Side length of a cell.
+    pub fn cell_size(&self, key: CellKey) -> f64 {
+        self.root_size / (1u64 << key.level) as f64
+    }
+
+    /// Lowest and highest corner of a cell.
+    pub fn cell_box(&self, key: CellKey) -> (DVec3, DVec3) {
+        let lo = self.position(GridKey::new(key.origin));
+        let mut hi = lo + DVec3::splat(self.cell_size(key));
+        if self.dim == 2 {
+            hi.z = 0.0;
+        }
+        (lo, hi)
+    }
+
+    /// Centre of a cell.
+    pub fn cell_center(&self, key: CellKey) -> DVec3 {
+        let (lo, hi) = self.cell_box(key);
+        (lo + hi) * 0.5
+    }
+
+    /// Lower and upper corner of the root box.
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        self.cell_box(CellKey::ROOT)
+    }
+}
+
+/// The input boundary, behind the queries both dimensions share.
+#[derive(Resource, Clone)]
+pub struct InputBoundary(pub Arc<dyn Boundary>);
+
+/// Leaf cells by key.
+#[derive(Resource, Default, Debug)]
+pub struct CellIndex(pub FxHashMap<CellKey, Entity>);
+
+impl CellIndex {
+    /// The leaf containing the finest-unit point `p` (half-open cells), searching levels
+    /// outwards from `hint`.
+    pub fn leaf_at(&self, p: [u32; 3], hint: u8) -> Option<(CellKey, Entity)> {
+        if p.iter().any(|&c| c >= ROOT_UNITS) {
+            return None;
+        }
+        let deepest = crate::options::LEVEL_LIMIT + 2;
+        let order = std::iter::once(hint)
+            .chain((1..=deepest).flat_map(|d| {
+                [hint.checked_add(d), hint.checked_sub(d)]
+                    .into_iter()
+                    .flatten()
+            }))
+            .filter(|&l| l <= deepest);
+        for level in order {
+            let key = CellKey::containing(p, level);
+            if let Some(&e) = self.0.get(&key) {
+                return Some((key, e));
+            }
+        }
+        None
+    }
+}
+
+/// Grid points by key.
+#[derive(Resource, Default, Debug)]
+pub struct GridIndex(pub FxHashMap<GridKey, Entity>);
+
+/// The elements built by the connect stage, before the region filter.
+#[derive(Resource, Default, Debug)]
+pub struct MeshOutput<const N: usize>(pub Mesh<N>);
+
+/// Cells that a later stage found too coarse to build valid elements in; the refine stage
+/// splits them when the pipeline is run again.
+#[derive(Resource, Default, Debug)]
+pub struct RefineRequests(pub Vec<CellKey>);
+
+/// The 2D input curve, for the quadtree-specific stages.
+#[derive(Resource, Clone)]
+pub struct CurveInput(pub Arc<crate::geometry::curve::Curve>);
+
+/// How many mesh vertices have been numbered so far (grid points first, then minimizers).
+#[derive(Resource, Default, Debug, Clone, Copy)]
+pub struct VertexCount(pub u32);

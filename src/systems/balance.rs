@@ -1,0 +1,130 @@
+//! Balance stage: no two leaves that touch (across a side, an edge or a corner) differ by more
+//! than one level. The 3D octree needs this *strong* balance; the quadtree uses the same rule,
+//! which keeps a cell's polygon to at most eight vertices and its neighbours to a few shapes.
+
+use bevy_ecs::prelude::*;
+use rayon::prelude::*;
+
+use crate::components::keys::neighbor_offsets;
+use crate::components::{Cell, CellKey};
+use crate::resources::{CellIndex, Domain};
+
+use super::refine::split_leaves;
+
+/// Splits leaves until every leaf's neighbours are at most one level coarser. Runs from the
+/// deepest level up, so each level is settled once.
+pub fn balance_tree(world: &mut World) {
+    let dim = world.resource::<Domain>().dim;
+    let offsets = neighbor_offsets(dim);
+    let deepest = {
+        let mut q = world.query::<&Cell>();
+        q.iter(world).map(|c| c.key.level).max().unwrap_or(0)
+    };
+    for level in (2..=deepest).rev() {
+        loop {
+            let targets: Vec<Entity> = {
+                let index = world.resource::<CellIndex>();
+                let leaves: Vec<CellKey> = index.0.keys().filter(|k| k.level == level).copied().collect();
+                let mut coarse: Vec<Entity> = leaves
+                    .par_iter()
+                    .flat_map_iter(|key| {
+                        offsets.iter().filter_map(move |&offset| {
+                            let wanted = key.neighbor(offset)?.ancestor(level - 1);
+                            if index.0.contains_key(&wanted) {
+                                return None;
+                            }
+                            // The leaf covering `wanted`, if it is coarser than `wanted`.
+                            (0..level - 1)
+                                .rev()
+                                .find_map(|l| index.0.get(&wanted.ancestor(l)).copied())
+                        })
+                    })
+                    .collect();
+                coarse.par_sort_unstable();
+                coarse.dedup();
+                coarse
+            };
+            if targets.is_empty() {
+                break;
+            }
+            split_leaves(world, &targets);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::resources::{InputBoundary, RefineRequests};
+    use std::sync::Arc;
+
+    /// A boundary with no primitives: only the tree shape matters here.
+    struct Nothing;
+    impl crate::geometry::Boundary for Nothing {
+        fn primitive_count(&self) -> usize {
+            0
+        }
+        fn closest_among(&self, _: glam::DVec3, _: &[u32]) -> Option<crate::geometry::BoundaryHit> {
+            None
+        }
+        fn distance(&self, _: glam::DVec3) -> f64 {
+            f64::INFINITY
+        }
+        fn is_inside(&self, _: glam::DVec3) -> bool {
+            false
+        }
+        fn primitive_meets_box(&self, _: u32, _: glam::DVec3, _: glam::DVec3) -> bool {
+            false
+        }
+        fn bounds(&self) -> (glam::DVec3, glam::DVec3) {
+            (glam::DVec3::ZERO, glam::DVec3::ONE)
+        }
+        fn hausdorff(&self, _: &[Vec<glam::DVec3>]) -> f64 {
+            0.0
+        }
+    }
+
+    fn world(dim: usize) -> World {
+        let mut world = World::new();
+        world.insert_resource(Domain::around(dim, glam::DVec3::ZERO, glam::DVec3::ONE));
+        world.insert_resource(InputBoundary(Arc::new(Nothing)));
+        world.init_resource::<CellIndex>();
+        world.init_resource::<RefineRequests>();
+        world
+    }
+
+    fn max_level_jump(world: &World, dim: usize) -> u8 {
+        let index = world.resource::<CellIndex>();
+        let mut worst = 0;
+        for key in index.0.keys() {
+            for offset in neighbor_offsets(dim) {
+                let Some(n) = key.neighbor(offset) else { continue };
+                let p = n.origin;
+                if let Some((other, _)) = index.leaf_at(p, key.level) {
+                    worst = worst.max(key.level.saturating_sub(other.level));
+                }
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn a_deep_corner_cell_is_balanced() {
+        for dim in [2, 3] {
+            let mut world = world(dim);
+            crate::systems::refine::ensure_root(&mut world);
+            // Refine towards the origin corner down to level 6.
+            for _ in 0..6 {
+                let deepest = {
+                    let index = world.resource::<CellIndex>();
+                    let key = index.leaf_at([0, 0, 0], 0).unwrap();
+                    vec![key.1]
+                };
+                split_leaves(&mut world, &deepest);
+            }
+            assert!(max_level_jump(&world, dim) > 1);
+            balance_tree(&mut world);
+            assert_eq!(max_level_jump(&world, dim), 1, "dim {dim}");
+        }
+    }
+}
