@@ -12,11 +12,12 @@ fn main() {
         "two" => shapes::two_circles(0.02),
         "hh" => shapes::hole_in_hole(),
         "s" => vec![shapes::s_band(0.3)],
-        _ => vec![shapes::circle(DVec2::ZERO, 1.0)],
+        "circle" => vec![shapes::circle(DVec2::ZERO, 1.0)],
+        path => io::read_contours(std::path::Path::new(path)).unwrap(),
     };
     let curve = tri::curve_from_contours(&contours, &options).unwrap();
     let mut p = tri::pipeline(curve, &options).unwrap();
-    let mesh = tri::run_with_repair(&mut p);
+    let mesh = mesher::run_with_repair::<3>(&mut p);
     let world = p.world_mut();
     let mut kinds = std::collections::HashMap::new();
     let mut q = world.query::<(&VertexId, &Sign, &GridSize)>();
@@ -24,7 +25,7 @@ fn main() {
     let mut q = world.query::<(&VertexId, &Minimizer)>();
     for (id, m) in q.iter(world) { kinds.insert(id.0, if m.extra {"X".into()} else if m.on_boundary {"M".into()} else {"C".into()}); }
     let mut hist = std::collections::BTreeMap::new();
-    for t in &mesh.elements {
+    for (t, _r) in mesh.elements.iter().zip(&mesh.regions) {
         let [a, b, c] = t.map(|v| mesh.vertices[v as usize]);
         let mn = systems::min_angle_2d(a, b, c);
         let mx = systems::max_angle_2d(a, b, c);

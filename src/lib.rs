@@ -8,6 +8,7 @@ pub mod error;
 pub mod geometry;
 pub mod io;
 pub mod mesh;
+pub mod mesher;
 pub mod options;
 pub mod pipeline;
 pub mod report;

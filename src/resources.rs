@@ -135,3 +135,7 @@ pub struct CurveInput(pub Arc<crate::geometry::curve::Curve>);
 /// How many mesh vertices have been numbered so far (grid points first, then minimizers).
 #[derive(Resource, Default, Debug, Clone, Copy)]
 pub struct VertexCount(pub u32);
+
+/// The 3D input surface, for the octree-specific stages.
+#[derive(Resource, Clone)]
+pub struct SolidInput(pub Arc<crate::geometry::solid::Solid>);

@@ -1,11 +1,53 @@
 //! The 3D mesher: a closed triangle surface in, a tetrahedral mesh out.
 
+use std::sync::Arc;
+
+use bevy_ecs::prelude::*;
+
 use crate::error::{Error, Result};
+use crate::geometry::solid::Solid;
 use crate::geometry::surface::Surface;
 use crate::options::Options;
+use crate::pipeline::{Pipeline, Stage};
 use crate::report::MeshResult;
+use crate::resources::{CellIndex, Domain, InputBoundary, RefineRequests, Settings, SolidInput, VertexCount};
+use crate::systems::octree::{connect, minimize, quality, refine};
+use crate::systems::{adjust, balance};
+
+/// A pipeline with the default 3D systems in every stage, ready to [`Pipeline::run`].
+pub fn pipeline(solid: Solid, options: &Options) -> Result<Pipeline> {
+    options.validate()?;
+    let solid = Arc::new(solid);
+    let (lo, hi) = solid.surface.bounding_box();
+    let mut world = World::new();
+    world.insert_resource(Settings(options.clone()));
+    world.insert_resource(Domain::around(3, lo, hi));
+    world.insert_resource(InputBoundary(solid.clone()));
+    world.insert_resource(SolidInput(solid));
+    world.init_resource::<CellIndex>();
+    world.init_resource::<RefineRequests>();
+    world.init_resource::<VertexCount>();
+    let mut pipeline = Pipeline::new(world, options.threads)?;
+    pipeline.set_stage(Stage::Refine, refine::refine_octree);
+    pipeline.set_stage(Stage::Balance, balance::balance_tree);
+    pipeline.set_stage(Stage::Adjust, adjust::adjust_grid_points);
+    pipeline.set_stage(Stage::Minimize, minimize::minimize_octree);
+    pipeline.set_stage(Stage::Connect, connect::connect_octree);
+    if options.quality {
+        pipeline.set_stage(Stage::Quality, quality::quality_octree);
+    }
+    Ok(pipeline)
+}
+
+/// Validates the surface (closed, manifold, finite) and builds its index.
+pub fn solid_from_surface(surface: &Surface) -> Result<Solid> {
+    Solid::new(surface).map_err(Error::Geometry)
+}
 
 /// Meshes a closed surface.
-pub fn mesh_surface(_surface: Surface, _options: &Options) -> Result<MeshResult<4>> {
-    Err(Error::Geometry("3D meshing is not implemented yet".into()))
+pub fn mesh_surface(surface: Surface, options: &Options) -> Result<MeshResult<4>> {
+    options.validate()?;
+    let solid = solid_from_surface(&surface)?;
+    let mut pipeline = pipeline(solid, options)?;
+    Ok(crate::mesher::run::<4>(&mut pipeline, options))
 }

@@ -4,18 +4,13 @@ use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
 
-use crate::components::Minimizer;
 use crate::error::{Error, Result};
 use crate::geometry::contour::Contour;
 use crate::geometry::curve::{Curve, Sampling, sample_contours};
-use crate::mesh::TriMesh;
 use crate::options::Options;
 use crate::pipeline::{Pipeline, Stage};
 use crate::report::MeshResult;
-use crate::systems::quality::QualityOutcome;
-use crate::resources::{
-    CellIndex, CurveInput, Domain, InputBoundary, MeshOutput, RefineRequests, Settings, VertexCount,
-};
+use crate::resources::{CellIndex, CurveInput, Domain, InputBoundary, RefineRequests, Settings, VertexCount};
 use crate::systems::{adjust, balance, connect, extra_minimizer, minimize, quality, refine};
 
 /// Samples contours into a [`Curve`] (paper §3.1: turn <= 10° between neighbouring chords,
@@ -75,59 +70,6 @@ pub fn pipeline(curve: Curve, options: &Options) -> Result<Pipeline> {
     Ok(pipeline)
 }
 
-/// How many times the pipeline reruns to refine cells where it could not build valid elements.
-pub const REPAIR_ROUNDS: usize = 4;
-
-/// Runs the pipeline; where a cell's minimizer cannot see the whole cell or a triangle comes
-/// out inverted, refines those cells and runs again (at most [`REPAIR_ROUNDS`] times).
-/// Returns the mesh of both regions.
-pub fn run_with_repair(pipeline: &mut Pipeline) -> TriMesh {
-    for round in 0..=REPAIR_ROUNDS {
-        pipeline.run();
-        let bad = inverted_cells(pipeline.world_mut());
-        let world = pipeline.world_mut();
-        world.resource_mut::<RefineRequests>().0.extend(bad);
-        if world.resource::<RefineRequests>().0.is_empty() || round == REPAIR_ROUNDS {
-            break;
-        }
-        pipeline.rewind();
-    }
-    std::mem::take(&mut pipeline.world_mut().resource_mut::<MeshOutput<3>>().0)
-}
-
-/// Cells owning a minimizer of a triangle with non-positive area.
-fn inverted_cells(world: &mut World) -> Vec<crate::components::CellKey> {
-    let first_minimizer = {
-        let mut q = world.query::<(&crate::components::VertexId, &crate::components::GridPoint)>();
-        q.iter(world).count() as u32
-    };
-    let mesh = &world.resource::<MeshOutput<3>>().0;
-    let mut bad_vertices: Vec<u32> = mesh
-        .elements
-        .iter()
-        .filter(|t| {
-            let [a, b, c] = t.map(|v| mesh.vertices[v as usize]);
-            crate::systems::orient2(a, b, c) <= 0.0
-        })
-        .flat_map(|t| t.iter().copied().filter(|&v| v >= first_minimizer))
-        .collect();
-    if bad_vertices.is_empty() {
-        return Vec::new();
-    }
-    bad_vertices.sort_unstable();
-    bad_vertices.dedup();
-    let mut q = world.query::<(&crate::components::VertexId, &Minimizer)>();
-    let cells: Vec<Entity> = q
-        .iter(world)
-        .filter(|(id, _)| bad_vertices.binary_search(&id.0).is_ok())
-        .map(|(_, m)| m.cell)
-        .collect();
-    cells
-        .into_iter()
-        .filter_map(|e| world.get::<crate::components::Cell>(e).map(|c| c.key))
-        .collect()
-}
-
 /// Meshes closed contours: samples them, runs the pipeline with repair, keeps the selected
 /// region(s).
 pub fn mesh_contours(contours: &[Contour], options: &Options) -> Result<MeshResult<3>> {
@@ -138,14 +80,5 @@ pub fn mesh_contours(contours: &[Contour], options: &Options) -> Result<MeshResu
 /// Meshes an already sampled curve.
 pub fn mesh_curve(curve: Curve, options: &Options) -> Result<MeshResult<3>> {
     let mut pipeline = pipeline(curve, options)?;
-    let mesh = run_with_repair(&mut pipeline);
-    let region = options.region;
-    let world = pipeline.world();
-    Ok(MeshResult {
-        mesh: mesh.filter(|r| region.keeps(r)),
-        boundary: world.resource::<InputBoundary>().0.clone(),
-        root_box: world.resource::<Domain>().bounds(),
-        stages: pipeline.stage_seconds(),
-        quality: world.get_resource::<QualityOutcome>().copied(),
-    })
+    Ok(crate::mesher::run::<3>(&mut pipeline, options))
 }

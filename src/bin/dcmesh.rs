@@ -165,7 +165,6 @@ fn finish<const N: usize>(
     Ok(())
 }
 
-use std::io::Write as _;
 
 fn write_report(
     path: &Path,

@@ -115,6 +115,9 @@ pub struct Curve {
     /// s(i) of the paper for the vertices chosen as size samples X (distance to the nearest
     /// other sample); infinite for the other vertices.
     pub spacing: Vec<f64>,
+    /// Turn of the polyline at each point (angle between the incoming and the outgoing chord),
+    /// in degrees: 0 on a straight run, above [`CORNER_TURN_DEG`] at a sharp corner.
+    pub turn_deg: Vec<f64>,
     /// Lower and upper corner of the bounding box.
     pub min: DVec2,
     pub max: DVec2,
@@ -178,17 +181,72 @@ impl Curve {
             decompose(&all[range.clone()], sampling, &mut is_sample[range]);
         }
         let spacing = nearest_other_sample(&all, &is_sample, &grid, &segments);
+        let mut turn_deg = vec![0.0; all.len()];
+        for w in loop_starts.windows(2) {
+            let (start, n) = (w[0] as usize, (w[1] - w[0]) as usize);
+            for k in 0..n {
+                let prev = all[start + (k + n - 1) % n];
+                let (here, next) = (all[start + k], all[start + (k + 1) % n]);
+                turn_deg[start + k] = (here - prev).angle_to(next - here).abs().to_degrees();
+            }
+        }
         Ok(Curve {
             points: all,
             segments,
             segment_loop,
             loop_starts,
             spacing,
+            turn_deg,
             min,
             max,
             bands,
             grid,
         })
+    }
+
+    /// True when the polyline turns by more than [`CORNER_TURN_DEG`] at point `i`: a feature
+    /// the mesh keeps (a minimizer is put on it, boundary vertices do not slide over it).
+    pub fn is_corner(&self, i: u32) -> bool {
+        self.turn_deg[i as usize] > CORNER_TURN_DEG
+    }
+
+    /// The segment after `s` along its loop.
+    pub fn next_segment(&self, s: u32) -> u32 {
+        let l = self.segment_loop[s as usize] as usize;
+        if s + 1 == self.loop_starts[l + 1] { self.loop_starts[l] } else { s + 1 }
+    }
+
+    /// The segment before `s` along its loop.
+    pub fn previous_segment(&self, s: u32) -> u32 {
+        let l = self.segment_loop[s as usize] as usize;
+        if s == self.loop_starts[l] { self.loop_starts[l + 1] - 1 } else { s - 1 }
+    }
+
+    /// Moves from `from` (a point of segment `s`) along the curve by the arc length `distance`
+    /// (forwards when positive), segment after segment; stops early at a corner
+    /// ([`Curve::is_corner`]) so that a sliding point never cuts one off. Returns the segment
+    /// reached and the point.
+    pub fn walk(&self, s: u32, from: DVec2, distance: f64) -> (u32, DVec2) {
+        let (mut s, mut at, mut left) = (s, from, distance.abs());
+        let forward = distance >= 0.0;
+        let n = (self.loop_starts[self.segment_loop[s as usize] as usize + 1]
+            - self.loop_starts[self.segment_loop[s as usize] as usize]) as usize;
+        for _ in 0..n {
+            let [a, b] = self.segments[s as usize];
+            let end_index = if forward { b } else { a };
+            let end = self.points[end_index as usize];
+            let room = (end - at).length();
+            if left <= room {
+                return (s, if room > 0.0 { at + (end - at) * (left / room) } else { at });
+            }
+            if self.is_corner(end_index) {
+                return (s, end);
+            }
+            left -= room;
+            at = end;
+            s = if forward { self.next_segment(s) } else { self.previous_segment(s) };
+        }
+        (s, at)
     }
 
     /// Length of the bounding-box diagonal.
@@ -263,6 +321,9 @@ impl Curve {
         self.closest(p.truncate()).distance
     }
 }
+
+/// Turn (degrees) above which a polyline point counts as a sharp corner.
+pub const CORNER_TURN_DEG: f64 = 30.0;
 
 /// The signed area of a closed polygon (positive when counter-clockwise).
 pub fn polygon_area(points: &[DVec2]) -> f64 {
@@ -689,6 +750,37 @@ mod tests {
         let samples = curve.spacing.iter().filter(|s| s.is_finite()).count();
         // 10 degrees of turn per chord at most, and the chord error of 1e-3 allows ~10 degrees too.
         assert!((36..=80).contains(&samples), "{samples} samples");
+    }
+
+    #[test]
+    fn corners_and_walks_along_the_loop() {
+        let curve = Curve::new(vec![square(2.0, DVec2::ZERO)], FINE).unwrap();
+        assert!((0..4).all(|i| curve.is_corner(i)));
+        assert!((curve.turn_deg[1] - 90.0).abs() < 1e-9);
+        assert_eq!(curve.next_segment(3), 0);
+        assert_eq!(curve.previous_segment(0), 3);
+        // Along the bottom side, then stopped by the corner at (2, 0).
+        let (s, p) = curve.walk(0, DVec2::new(0.5, 0.0), 1.0);
+        assert_eq!((s, p), (0, DVec2::new(1.5, 0.0)));
+        let (_, p) = curve.walk(0, DVec2::new(0.5, 0.0), 5.0);
+        assert_eq!(p, DVec2::new(2.0, 0.0));
+        let (_, p) = curve.walk(0, DVec2::new(0.5, 0.0), -0.25);
+        assert_eq!(p, DVec2::new(0.25, 0.0));
+        // A smooth polygon has no corner: the walk goes round.
+        let ring: Vec<DVec2> = (0..64)
+            .map(|i| {
+                let t = i as f64 / 64.0 * std::f64::consts::TAU;
+                DVec2::new(t.cos(), t.sin())
+            })
+            .collect();
+        let curve = Curve::new(vec![ring], FINE).unwrap();
+        assert!((0..64).all(|i| !curve.is_corner(i)));
+        let chord = (curve.points[1] - curve.points[0]).length();
+        let (s, p) = curve.walk(0, curve.points[0], chord * 2.5);
+        assert_eq!(s, 2);
+        assert!((p - (curve.points[2] + (curve.points[3] - curve.points[2]) * 0.5)).length() < 1e-12);
+        let (s, _) = curve.walk(0, curve.points[0], -chord * 0.5);
+        assert_eq!(s, 63);
     }
 
     #[test]

@@ -2,6 +2,7 @@
 
 pub mod contour;
 pub mod curve;
+pub mod solid;
 pub mod surface;
 
 use glam::DVec3;
@@ -23,6 +24,8 @@ pub trait Boundary: Send + Sync + 'static {
     fn closest_among(&self, p: DVec3, primitives: &[u32]) -> Option<BoundaryHit>;
     /// Distance from `p` to the whole boundary.
     fn distance(&self, p: DVec3) -> f64;
+    /// The closest point of the whole boundary.
+    fn closest(&self, p: DVec3) -> BoundaryHit;
     /// True when `p` is enclosed by the boundary.
     fn is_inside(&self, p: DVec3) -> bool;
     /// True when the primitive meets the closed box [lo, hi].
@@ -48,7 +51,16 @@ impl Boundary for curve::Curve {
     }
 
     fn distance(&self, p: DVec3) -> f64 {
-        self.closest(p.truncate()).distance
+        curve::Curve::closest(self, p.truncate()).distance
+    }
+
+    fn closest(&self, p: DVec3) -> BoundaryHit {
+        let h = curve::Curve::closest(self, p.truncate());
+        BoundaryHit {
+            point: h.point.extend(0.0),
+            distance: h.distance,
+            primitive: h.segment,
+        }
     }
 
     fn is_inside(&self, p: DVec3) -> bool {

@@ -41,7 +41,8 @@ fn is_degenerate(a: DVec3, b: DVec3, c: DVec3) -> bool {
         .max((a - c).length_squared());
     let cross = area_vector(a, b, c).length_squared();
     // |cross| <= 1e-13 * longest^2: flat beyond what floating point can tell apart.
-    !(cross > 1e-26 * longest * longest)
+    // Written so that NaN counts as degenerate.
+    cross.partial_cmp(&(1e-26 * longest * longest)) != Some(std::cmp::Ordering::Greater)
 }
 
 /// Sorted list of the undirected edges of `triangles`: `(min << 32 | max, triangle, forward)`
@@ -133,29 +134,29 @@ impl Surface {
         (min, max)
     }
 
+    /// The corners of the triangles whose indices are in range.
+    fn corners(&self) -> impl Iterator<Item = [DVec3; 3]> + '_ {
+        self.triangles.iter().filter_map(|t| {
+            let [a, b, c] = t.map(|v| self.vertices.get(v as usize).copied());
+            Some([a?, b?, c?])
+        })
+    }
+
     /// Signed enclosed volume (positive for outward-oriented closed surfaces).
     pub fn signed_volume(&self) -> f64 {
         let Some(&origin) = self.vertices.first() else {
             return 0.0;
         };
-        self.triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|v| self.vertices[v as usize] - origin);
-                a.dot(b.cross(c))
-            })
+        self.corners()
+            .map(|[a, b, c]| (a - origin).dot((b - origin).cross(c - origin)))
             .sum::<f64>()
             / 6.0
     }
 
     /// Total area of the triangles.
     pub fn area(&self) -> f64 {
-        self.triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|v| self.vertices[v as usize]);
-                0.5 * area_vector(a, b, c).length()
-            })
+        self.corners()
+            .map(|[a, b, c]| 0.5 * area_vector(a, b, c).length())
             .sum()
     }
 
@@ -470,13 +471,13 @@ impl Surface {
         let mut label = vec![u32::MAX; n];
         let mut out = vec![0u32; n];
         let mut count = 0;
-        for t in 0..n {
+        for (t, slot) in out.iter_mut().enumerate() {
             let root = sets.find(t as u32) as usize;
             if label[root] == u32::MAX {
                 label[root] = count;
                 count += 1;
             }
-            out[t] = label[root];
+            *slot = label[root];
         }
         (out, count as usize)
     }
@@ -499,12 +500,12 @@ impl Surface {
         let mut neighbours: Vec<smallvec::SmallVec<[(u32, bool); 3]>> =
             vec![smallvec::SmallVec::new(); n];
         for range in edge_groups(&edges) {
-            if let [x, y] = edges[range] {
-                if x.1 != y.1 {
-                    let same = x.2 == y.2;
-                    neighbours[x.1 as usize].push((y.1, same));
-                    neighbours[y.1 as usize].push((x.1, same));
-                }
+            if let [x, y] = edges[range]
+                && x.1 != y.1
+            {
+                let same = x.2 == y.2;
+                neighbours[x.1 as usize].push((y.1, same));
+                neighbours[y.1 as usize].push((x.1, same));
             }
         }
         let mut flip = vec![false; n];
@@ -937,7 +938,7 @@ fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> (DVec3, Featur
         return (b + (c - b) * w, Feature::Edge(1));
     }
     let sum = va + vb + vc;
-    if !(sum > 0.0) || va < 0.0 || vb < 0.0 || vc < 0.0 {
+    if sum.is_nan() || sum <= 0.0 || va < 0.0 || vb < 0.0 || vc < 0.0 {
         // Zero-area (or numerically flat) triangle.
         return closest_on_flat_triangle(p, &[a, b, c]);
     }
@@ -1565,6 +1566,16 @@ impl SurfaceIndex {
     }
 }
 
+/// The point of triangle (a, b, c) closest to `p`.
+pub fn closest_point_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
+    closest_on_triangle(p, a, b, c).0
+}
+
+/// True when the triangle overlaps the closed box [min, max] (separating axes).
+pub fn triangle_meets_box(min: DVec3, max: DVec3, triangle: &[DVec3; 3]) -> bool {
+    triangle_box_overlap((min + max) * 0.5, (max - min) * 0.5, triangle)
+}
+
 /// Closed, outward-oriented test and demo shapes.
 pub mod shapes {
     use std::collections::HashMap;
@@ -1939,6 +1950,49 @@ mod tests {
         assert!((index.winding_number(DVec3::new(0.7, 0.0, 0.0)) - 1.0).abs() < 5e-3);
         assert!(index.signed_distance(DVec3::new(0.75, 0.0, 0.0)) < 0.0);
         assert!(index.signed_distance(DVec3::new(0.0, 1.5, 0.0)) > 0.0);
+    }
+
+    #[test]
+    fn small_and_degenerate_inputs() {
+        // A single tetrahedron: the root is a leaf.
+        let index = SurfaceIndex::new(&tet(DVec3::ZERO));
+        assert_eq!(index.len(), 4);
+        let hit = index.closest_point(DVec3::new(0.2, 0.2, -1.0));
+        assert_eq!(hit.triangle, 3);
+        assert!((hit.distance - 1.0).abs() < 1e-15 && hit.normal == DVec3::NEG_Z);
+        assert_eq!(index.triangle(3), Some([DVec3::ZERO, DVec3::Y, DVec3::X]));
+        assert_eq!(index.triangle(4), None);
+        assert!((index.winding_number(DVec3::splat(0.1)) - 1.0).abs() < 1e-12);
+        // Zero-area triangles and out-of-range indices do not break the queries.
+        let mut s = cuboid(DVec3::ZERO, DVec3::ONE);
+        s.vertices.push(DVec3::new(0.5, 0.5, 1.0));
+        s.triangles.extend([[4, 7, 8], [4, 8, 8], [0, 1, 99]]);
+        let index = SurfaceIndex::new(&s);
+        assert_eq!(index.len(), 14);
+        assert_eq!(index.triangle(14), None);
+        for p in [
+            DVec3::new(0.5, 0.5, 1.5),
+            DVec3::new(0.2, 0.2, 1.1),
+            DVec3::splat(0.5),
+        ] {
+            let hit = index.closest_point(p);
+            assert!(hit.point.is_finite() && hit.normal.is_finite(), "{p}");
+            let expected = (1.0 - p.z)
+                .abs()
+                .min(if p.z < 1.0 { 0.5 } else { f64::INFINITY });
+            assert!(
+                (hit.distance - expected).abs() < 1e-12,
+                "{p}: {}",
+                hit.distance
+            );
+        }
+        let (q, _) = closest_on_triangle(
+            DVec3::new(0.5, 1.0, 0.0),
+            DVec3::ZERO,
+            DVec3::X,
+            DVec3::new(0.5, 0.0, 0.0),
+        );
+        assert_eq!(q, DVec3::new(0.5, 0.0, 0.0));
     }
 
     #[test]

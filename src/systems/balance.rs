@@ -70,6 +70,9 @@ mod tests {
         fn distance(&self, _: glam::DVec3) -> f64 {
             f64::INFINITY
         }
+        fn closest(&self, p: glam::DVec3) -> crate::geometry::BoundaryHit {
+            crate::geometry::BoundaryHit { point: p, distance: f64::INFINITY, primitive: 0 }
+        }
         fn is_inside(&self, _: glam::DVec3) -> bool {
             false
         }

@@ -9,6 +9,7 @@ pub mod balance;
 pub mod connect;
 pub mod extra_minimizer;
 pub mod minimize;
+pub mod octree;
 pub mod quad;
 pub mod quality;
 pub mod refine;

@@ -1,0 +1,74 @@
+//! What both meshers do around the pipeline: run it, refine where it could not build valid
+//! elements and run again, then keep the selected region(s).
+
+use bevy_ecs::prelude::*;
+
+use crate::check::signed_measure;
+use crate::components::{Cell, CellKey, GridPoint, Minimizer, VertexId};
+use crate::mesh::Mesh;
+use crate::options::Options;
+use crate::pipeline::Pipeline;
+use crate::report::MeshResult;
+use crate::resources::{Domain, InputBoundary, MeshOutput, RefineRequests};
+use crate::systems::quality::QualityOutcome;
+
+/// How many times the pipeline reruns to refine cells where it could not build valid elements.
+pub const REPAIR_ROUNDS: usize = 4;
+
+/// Runs the pipeline; where a cell's minimizer could not be placed inside it, or an element
+/// comes out inverted, refines those cells and runs again (at most [`REPAIR_ROUNDS`] times).
+/// Returns the elements of both regions.
+pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline) -> Mesh<N> {
+    for round in 0..=REPAIR_ROUNDS {
+        pipeline.run();
+        let bad = cells_of_inverted_elements::<N>(pipeline.world_mut());
+        let world = pipeline.world_mut();
+        world.resource_mut::<RefineRequests>().0.extend(bad);
+        if world.resource::<RefineRequests>().0.is_empty() || round == REPAIR_ROUNDS {
+            break;
+        }
+        pipeline.rewind();
+    }
+    std::mem::take(&mut pipeline.world_mut().resource_mut::<MeshOutput<N>>().0)
+}
+
+/// Cells owning a minimizer of an element with non-positive measure.
+fn cells_of_inverted_elements<const N: usize>(world: &mut World) -> Vec<CellKey> {
+    let grid_points = world.query::<(&VertexId, &GridPoint)>().iter(world).count() as u32;
+    let mesh = &world.resource::<MeshOutput<N>>().0;
+    let mut bad: Vec<u32> = mesh
+        .elements
+        .iter()
+        .filter(|e| signed_measure(e.map(|v| mesh.vertices[v as usize])) <= 0.0)
+        .flat_map(|e| e.iter().copied().filter(|&v| v >= grid_points))
+        .collect();
+    if bad.is_empty() {
+        return Vec::new();
+    }
+    bad.sort_unstable();
+    bad.dedup();
+    let mut minimizers = world.query::<(&VertexId, &Minimizer)>();
+    let cells: Vec<Entity> = minimizers
+        .iter(world)
+        .filter(|(id, _)| bad.binary_search(&id.0).is_ok())
+        .map(|(_, m)| m.cell)
+        .collect();
+    cells
+        .into_iter()
+        .filter_map(|e| world.get::<Cell>(e).map(|c| c.key))
+        .collect()
+}
+
+/// Runs with repair and packs the selected region(s) with timings and the quality outcome.
+pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> MeshResult<N> {
+    let mesh = run_with_repair::<N>(pipeline);
+    let region = options.region;
+    let world = pipeline.world();
+    MeshResult {
+        mesh: mesh.filter(|r| region.keeps(r)),
+        boundary: world.resource::<InputBoundary>().0.clone(),
+        root_box: world.resource::<Domain>().bounds(),
+        stages: pipeline.stage_seconds(),
+        quality: world.get_resource::<QualityOutcome>().copied(),
+    }
+}

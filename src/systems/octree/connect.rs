@@ -1,0 +1,337 @@
+//! Connect stage (3D, DESIGN.md §2): tetrahedra around every finest grid edge.
+//!
+//! Each leaf cell is the union of cones from its minimizer over its faces. The two cones over a
+//! face F (from the cells on either side, or from a ghost at the face centre on the root box)
+//! form a bipyramid, split around F's boundary segments into tets (p0, p1, m_i, m_j). Around a
+//! sign-change edge those tets would straddle the surface, so instead the ring of minimizers
+//! around the edge (all on the surface) is the base of a pyramid to each end of the edge, both
+//! split on the same diagonal: the interior and exterior meshes share their boundary exactly.
+//!
+//! Regions: a tet takes the side of its grid points. A segment with both ends snapped takes the
+//! side of a uniform cell next to it, else the side of its centroid. A face whose corners are
+//! all snapped, between a uniform inside cell and a uniform outside cell, is split at the face
+//! instead (cones over F through a new point on the surface), so that no minimizer off the
+//! surface ever touches both regions. Orientation is decided on the unadjusted grid (grid
+//! points at their keys, minimizers at cell centres), where every tet is positive; the
+//! adjusted tet's own sign then tells whether the construction kept it valid.
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use rayon::prelude::*;
+use smallvec::SmallVec;
+
+use crate::components::{Cell, CellKey, CellMinimizers, GridKey, Position, Sign, VertexId};
+use crate::mesh::{Region, TetMesh};
+use crate::resources::{CellIndex, Domain, InputBoundary, MeshOutput, VertexCount};
+use crate::systems::minimize::CellClass;
+use crate::systems::{GridSample, GridView};
+
+use super::{Side, across_face, dihedral_score, edge_quadrants, face_polygon, orient3};
+
+fn region_of(sign: Sign) -> Region {
+    match sign {
+        Sign::Inside => Region::Interior,
+        _ => Region::Exterior,
+    }
+}
+
+/// Classifies a cell by the signs of its corners and hanging nodes.
+pub fn classify_signs(signs: impl Iterator<Item = Sign>) -> CellClass {
+    let (mut inside, mut outside) = (false, false);
+    for s in signs {
+        inside |= s == Sign::Inside;
+        outside |= s == Sign::Outside;
+    }
+    match (inside, outside) {
+        (true, false) => CellClass::Uniform(Sign::Inside),
+        (false, true) => CellClass::Uniform(Sign::Outside),
+        _ => CellClass::Boundary,
+    }
+}
+
+/// The grid points on a cell's boundary: corners and hanging nodes of all six faces.
+pub fn cell_samples(grid: &GridView, key: CellKey) -> SmallVec<[GridSample; 26]> {
+    let mut keys: SmallVec<[GridKey; 32]> = SmallVec::new();
+    for side in Side::ALL {
+        keys.extend(face_polygon(key, side, |k| grid.contains(k)));
+    }
+    keys.sort_unstable();
+    keys.dedup();
+    keys.iter().filter_map(|&k| grid.get(k)).collect()
+}
+
+/// A vertex of an element: its mesh index, position, and reference position on the
+/// unadjusted grid (for orientation).
+#[derive(Clone, Copy)]
+struct Vtx {
+    id: u32,
+    at: DVec3,
+    reference: DVec3,
+}
+
+/// Appends the tet with its vertices ordered so that the reference tet is positive.
+fn push_tet(out: &mut Vec<([u32; 4], Region)>, mut v: [Vtx; 4], region: Region) {
+    if orient3(v[0].reference, v[1].reference, v[2].reference, v[3].reference) < 0.0 {
+        v.swap(0, 1);
+    }
+    out.push((v.map(|x| x.id), region));
+}
+
+/// New vertices (ghosts on the root box, points on the surface for split faces) made by one
+/// cell, numbered after all grid points and minimizers once every cell is done.
+struct CellOutput {
+    tets: Vec<([u32; 4], Region)>,
+    new_vertices: Vec<DVec3>,
+    sign_change_edges: Vec<(GridKey, GridKey)>,
+}
+
+/// Marks ids of new vertices: the high bit, replaced by the global number at the end.
+const NEW: u32 = 1 << 31;
+
+/// Builds all tetrahedra and the vertex array.
+pub fn connect_octree(world: &mut World) {
+    let domain = *world.resource::<Domain>();
+    let boundary = world.resource::<InputBoundary>().0.clone();
+    let first_new = world.resource::<VertexCount>().0;
+    let (mut tets, new_vertices) = {
+        let world: &World = world;
+        let grid = GridView::new(world);
+        let index = world.resource::<CellIndex>();
+        let mut query = world.try_query::<(&Cell, &CellMinimizers)>().unwrap();
+        let cells: Vec<_> = query.iter(world).collect();
+        let minimizer = |e: Entity| {
+            let entity = world.entity(e);
+            (entity.get::<Position>().unwrap().0, entity.get::<VertexId>().unwrap().0)
+        };
+        let class_of = |key: CellKey| classify_signs(cell_samples(&grid, key).iter().map(|s| s.sign));
+        let outputs: Vec<CellOutput> = cells
+            .par_iter()
+            .map(|&(cell, minimizers)| {
+                let mut out = CellOutput {
+                    tets: Vec::new(),
+                    new_vertices: Vec::new(),
+                    sign_change_edges: Vec::new(),
+                };
+                let (m, m_id) = minimizer(minimizers.primary);
+                let me = Vtx {
+                    id: m_id,
+                    at: m,
+                    reference: domain.cell_center(cell.key),
+                };
+                let my_class = class_of(cell.key);
+                for side in Side::ALL {
+                    // Who is on the other side, and does this cell emit the face?
+                    let (other, other_class) = match across_face(cell.key, side) {
+                        None => {
+                            let (lo, hi) = domain.cell_box(cell.key);
+                            let mut centre = (lo + hi) * 0.5;
+                            centre[side.axis] = if side.positive { hi[side.axis] } else { lo[side.axis] };
+                            let id = NEW | out.new_vertices.len() as u32;
+                            out.new_vertices.push(centre);
+                            (
+                                Vtx {
+                                    id,
+                                    at: centre,
+                                    reference: centre,
+                                },
+                                CellClass::Uniform(Sign::Outside),
+                            )
+                        }
+                        Some(point) => {
+                            let Some((key, entity)) = index.leaf_at(point, cell.key.level) else {
+                                continue;
+                            };
+                            let emit = key.level < cell.key.level || (key.level == cell.key.level && cell.key < key);
+                            if !emit {
+                                continue;
+                            }
+                            let their = world.get::<CellMinimizers>(entity).unwrap();
+                            let (at, id) = minimizer(their.primary);
+                            (
+                                Vtx {
+                                    id,
+                                    at,
+                                    reference: domain.cell_center(key),
+                                },
+                                class_of(key),
+                            )
+                        }
+                    };
+                    let polygon: SmallVec<[GridSample; 8]> = face_polygon(cell.key, side, |k| grid.contains(k))
+                        .iter()
+                        .map(|&k| grid.get(k).unwrap())
+                        .collect();
+                    let n = polygon.len();
+                    let vtx = |s: &GridSample| Vtx {
+                        id: s.vertex,
+                        at: s.position,
+                        reference: domain.position(s.key),
+                    };
+                    let all_snapped = polygon.iter().all(|s| s.sign.is_zero());
+                    if let (true, CellClass::Uniform(a), CellClass::Uniform(b)) = (all_snapped, my_class, other_class)
+                        && a != b
+                    {
+                        // Split the bipyramid at the face, through a point on the surface.
+                        let centroid = polygon.iter().map(|s| s.position).sum::<DVec3>() / n as f64;
+                        let on_surface = boundary.closest(centroid).point;
+                        let reference = polygon.iter().map(|s| domain.position(s.key)).sum::<DVec3>() / n as f64;
+                        let id = NEW | out.new_vertices.len() as u32;
+                        out.new_vertices.push(on_surface);
+                        let f = Vtx {
+                            id,
+                            at: on_surface,
+                            reference,
+                        };
+                        for k in 0..n {
+                            let (p, q) = (vtx(&polygon[k]), vtx(&polygon[(k + 1) % n]));
+                            push_tet(&mut out.tets, [p, q, f, me], region_of(a));
+                            push_tet(&mut out.tets, [p, q, f, other], region_of(b));
+                        }
+                        continue;
+                    }
+                    for k in 0..n {
+                        let (a, b) = (&polygon[k], &polygon[(k + 1) % n]);
+                        let region = match (a.sign, b.sign) {
+                            (Sign::OnBoundary, Sign::OnBoundary) => match (my_class, other_class) {
+                                (CellClass::Uniform(s), _) | (_, CellClass::Uniform(s)) => region_of(s),
+                                _ => {
+                                    let centroid = (a.position + b.position + me.at + other.at) * 0.25;
+                                    if boundary.is_inside(centroid) { Region::Interior } else { Region::Exterior }
+                                }
+                            },
+                            (Sign::OnBoundary, s) | (s, Sign::OnBoundary) => region_of(s),
+                            (s, t) if s == t => region_of(s),
+                            _ => {
+                                out.sign_change_edges.push((a.key.min(b.key), a.key.max(b.key)));
+                                continue;
+                            }
+                        };
+                        push_tet(&mut out.tets, [vtx(a), vtx(b), me, other], region);
+                    }
+                }
+                out
+            })
+            .collect();
+        // Number the new vertices after the existing ones.
+        let mut offsets = Vec::with_capacity(outputs.len());
+        let mut total = first_new;
+        for o in &outputs {
+            offsets.push(total);
+            total += o.new_vertices.len() as u32;
+        }
+        let mut edges: Vec<(GridKey, GridKey)> = outputs.iter().flat_map(|o| o.sign_change_edges.iter().copied()).collect();
+        edges.par_sort_unstable();
+        edges.dedup();
+        let mut tets: Vec<([u32; 4], Region)> = outputs
+            .par_iter()
+            .zip(&offsets)
+            .flat_map_iter(|(o, &offset)| {
+                o.tets.iter().map(move |&(t, r)| (t.map(|v| if v & NEW != 0 { offset + (v & !NEW) } else { v }), r))
+            })
+            .collect();
+        let pyramids: Vec<([u32; 4], Region)> = edges
+            .par_iter()
+            .flat_map_iter(|&(a, b)| sign_change_tets(&grid, index, &domain, world, a, b))
+            .collect();
+        tets.extend(pyramids);
+        let new_vertices: Vec<DVec3> = outputs.into_iter().flat_map(|o| o.new_vertices).collect();
+        (tets, new_vertices)
+    };
+    let count = world.resource::<VertexCount>().0 as usize;
+    let mut vertices = vec![DVec3::ZERO; count];
+    let mut query = world.query::<(&VertexId, &Position)>();
+    for (id, position) in query.iter(world) {
+        vertices[id.0 as usize] = position.0;
+    }
+    vertices.extend(new_vertices);
+    world.resource_mut::<VertexCount>().0 = vertices.len() as u32;
+    tets.par_sort_unstable_by_key(|t| t.0);
+    let (elements, regions) = tets.into_iter().unzip();
+    world.insert_resource(MeshOutput(TetMesh {
+        vertices,
+        elements,
+        regions,
+    }));
+}
+
+/// The pyramids (or single tets) from both ends of a sign-change edge to the ring of
+/// minimizers around it, split on the diagonal with the best dihedral angles.
+fn sign_change_tets(
+    grid: &GridView,
+    index: &CellIndex,
+    domain: &Domain,
+    world: &World,
+    a: GridKey,
+    b: GridKey,
+) -> SmallVec<[([u32; 4], Region); 4]> {
+    let mut out = SmallVec::new();
+    let Some((_, quadrants)) = edge_quadrants(a, b) else {
+        return out;
+    };
+    let (sa, sb) = (grid.get(a).unwrap(), grid.get(b).unwrap());
+    // The edge is a finest edge: its length gives the level of the smallest cells around it.
+    let length = a.coords().iter().zip(b.coords()).map(|(x, y)| x.abs_diff(y)).max().unwrap_or(1);
+    let level_hint = crate::components::keys::MAX_DEPTH - length.trailing_zeros() as u8;
+    let mut ring: SmallVec<[(CellKey, Entity); 4]> = SmallVec::new();
+    for q in quadrants {
+        let Some(leaf) = index.leaf_at(q, level_hint) else {
+            return out;
+        };
+        if ring.last().map(|l| l.0) != Some(leaf.0) {
+            ring.push(leaf);
+        }
+    }
+    if ring.len() > 1 && ring[0].0 == ring[ring.len() - 1].0 {
+        ring.pop();
+    }
+    let base: SmallVec<[Vtx; 4]> = ring
+        .iter()
+        .map(|&(key, e)| {
+            let m = world.get::<CellMinimizers>(e).unwrap().primary;
+            let entity = world.entity(m);
+            Vtx {
+                id: entity.get::<VertexId>().unwrap().0,
+                at: entity.get::<Position>().unwrap().0,
+                reference: domain.cell_center(key),
+            }
+        })
+        .collect();
+    let apex = |s: &GridSample| Vtx {
+        id: s.vertex,
+        at: s.position,
+        reference: domain.position(s.key),
+    };
+    let ends = [(apex(&sa), region_of(sa.sign)), (apex(&sb), region_of(sb.sign))];
+    let triangles: SmallVec<[[usize; 3]; 2]> = match base.len() {
+        3 => SmallVec::from_slice(&[[0, 1, 2]]),
+        4 => {
+            let options = [[[0, 1, 2], [0, 2, 3]], [[1, 2, 3], [1, 3, 0]]];
+            let score = |option: &[[usize; 3]; 2]| {
+                option
+                    .iter()
+                    .flat_map(|t| ends.iter().map(move |(p, _)| (t, p)))
+                    .map(|(t, p)| {
+                        let mut v = [*p, base[t[0]], base[t[1]], base[t[2]]];
+                        if orient3(v[0].reference, v[1].reference, v[2].reference, v[3].reference) < 0.0 {
+                            v.swap(0, 1);
+                        }
+                        dihedral_score(v[0].at, v[1].at, v[2].at, v[3].at)
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let best = if score(&options[0]) >= score(&options[1]) { options[0] } else { options[1] };
+            SmallVec::from_slice(&best)
+        }
+        _ => return out,
+    };
+    for (p, region) in ends {
+        for t in &triangles {
+            let mut v = [p, base[t[0]], base[t[1]], base[t[2]]];
+            if orient3(v[0].reference, v[1].reference, v[2].reference, v[3].reference) < 0.0 {
+                v.swap(0, 1);
+            }
+            out.push((v.map(|x| x.id), region));
+        }
+    }
+    out
+}

@@ -1,0 +1,113 @@
+//! Refine stage (3D, paper §4.1): split a boundary cell while the feature-sensitive ERROR of
+//! its 27 nodes exceeds the tolerance, or while the surface inside it is not one planar piece.
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use smallvec::SmallVec;
+
+use crate::components::CellKey;
+use crate::geometry::solid::Solid;
+use crate::resources::{Domain, Settings, SolidInput};
+use crate::systems::refine::refine_with;
+
+/// Largest angle between a triangle's normal in a cell and their mean before the surface in
+/// the cell no longer counts as one (near-)planar piece.
+pub const PLANARITY_DEG: f64 = 30.0;
+
+/// ERROR = Σ over the 27 nodes of |f(P) - f̃(P)| / |∇f̃(P)|, with f the signed distance and f̃
+/// its trilinear interpolation from the 8 corners.
+pub fn feature_error(solid: &Solid, lo: DVec3, size: f64) -> f64 {
+    let mut corner = [0.0f64; 8];
+    for (k, value) in corner.iter_mut().enumerate() {
+        let offset = DVec3::new((k & 1) as f64, (k >> 1 & 1) as f64, (k >> 2 & 1) as f64);
+        *value = solid.signed_distance_fast(lo + offset * size);
+    }
+    let mut error = 0.0;
+    for i in 0..3 {
+        for j in 0..3 {
+            for k in 0..3 {
+                let t = DVec3::new(i as f64, j as f64, k as f64) * 0.5;
+                if (i | j | k) & 1 == 0 {
+                    continue; // corners are exact
+                }
+                let (mut value, mut gradient) = (0.0, DVec3::ZERO);
+                for (c, &d) in corner.iter().enumerate() {
+                    let bit = |axis: usize| (c >> axis & 1) as f64;
+                    let w = |axis: usize| if bit(axis) == 1.0 { t[axis] } else { 1.0 - t[axis] };
+                    let dw = |axis: usize| if bit(axis) == 1.0 { 1.0 } else { -1.0 };
+                    value += d * w(0) * w(1) * w(2);
+                    gradient += DVec3::new(dw(0) * w(1) * w(2), w(0) * dw(1) * w(2), w(0) * w(1) * dw(2)) * d;
+                }
+                let gradient = gradient.length() / size;
+                let truth = solid.signed_distance_fast(lo + t * size);
+                error += (truth - value).abs() / gradient.max(0.25);
+            }
+        }
+    }
+    error
+}
+
+/// True when the triangles in the cell are not one connected, near-planar piece.
+pub fn not_one_planar_piece(solid: &Solid, triangles: &[u32]) -> bool {
+    if triangles.len() <= 1 {
+        return false;
+    }
+    let mean = triangles
+        .iter()
+        .map(|&t| {
+            let [a, b, c] = solid.triangle(t);
+            (b - a).cross(c - a)
+        })
+        .sum::<DVec3>()
+        .normalize_or_zero();
+    let limit = PLANARITY_DEG.to_radians().cos();
+    if triangles.iter().any(|&t| solid.normal(t).dot(mean) < limit) {
+        return true;
+    }
+    // Connected through shared vertices?
+    let vertices: SmallVec<[[u32; 3]; 16]> = triangles
+        .iter()
+        .map(|&t| solid.surface.triangles[t as usize])
+        .collect();
+    let mut reached: SmallVec<[bool; 16]> = SmallVec::from_elem(false, vertices.len());
+    reached[0] = true;
+    let mut changed = true;
+    while changed {
+        changed = false;
+        for i in 0..vertices.len() {
+            if reached[i] {
+                continue;
+            }
+            if (0..vertices.len()).any(|j| reached[j] && vertices[i].iter().any(|v| vertices[j].contains(v))) {
+                reached[i] = true;
+                changed = true;
+            }
+        }
+    }
+    reached.iter().any(|r| !r)
+}
+
+/// The octree rule: split below `min_level`; between `min_level` and `max_level`, split a
+/// boundary cell when its ERROR exceeds the tolerance (relative to the bounding-box diagonal)
+/// or its surface is not one planar piece.
+pub fn refine_octree(world: &mut World) {
+    let settings = world.resource::<Settings>().0.clone();
+    let domain = *world.resource::<Domain>();
+    let solid = world.resource::<SolidInput>().0.clone();
+    let min_level = settings.min_level.max(2);
+    let (lo, hi) = solid.surface.bounding_box();
+    let threshold = settings.tolerance * (hi - lo).length();
+    refine_with(world, |key: CellKey, triangles| {
+        if key.level < min_level {
+            return true;
+        }
+        if key.level >= settings.max_level || triangles.is_empty() {
+            return false;
+        }
+        if not_one_planar_piece(&solid, triangles) {
+            return true;
+        }
+        let (lo, _) = domain.cell_box(key);
+        feature_error(&solid, lo, domain.cell_size(key)) > threshold
+    });
+}
