@@ -96,7 +96,7 @@ mod tests {
         assert_eq!(inner.vertices.len(), 3);
         assert_eq!(inner.elements, vec![[0, 1, 2]]);
         let outer = mesh.region(Region::Exterior);
-        assert_eq!(outer.elements, vec![[0, 2, 1]]);
+        assert_eq!(outer.elements, vec![[0, 1, 2]]);
         assert_eq!(outer.vertices[0], DVec3::X);
     }
 }

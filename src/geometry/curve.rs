@@ -702,9 +702,10 @@ mod tests {
     fn rejects_self_intersection_and_nan() {
         let bow = vec![
             DVec2::ZERO,
-            DVec2::new(1.0, 1.0),
-            DVec2::new(1.0, 0.0),
-            DVec2::new(0.0, 1.0),
+            DVec2::new(3.0, 0.0),
+            DVec2::new(3.0, 2.0),
+            DVec2::new(1.0, -1.0),
+            DVec2::new(0.0, 2.0),
         ];
         assert!(Curve::new(vec![bow], FINE).unwrap_err().contains("intersects itself"));
         let nan = vec![DVec2::ZERO, DVec2::X, DVec2::new(f64::NAN, 1.0)];

@@ -99,7 +99,9 @@ impl Boundary for Solid {
     }
 
     fn is_inside(&self, p: DVec3) -> bool {
-        self.index.is_inside(p)
+        // The pseudo-normal sign is exact for a closed, consistently oriented manifold (nested
+        // shells are oriented by depth, see `Surface::oriented`) and costs one closest-point query.
+        self.signed_distance_fast(p) < 0.0
     }
 
     fn primitive_meets_box(&self, primitive: u32, lo: DVec3, hi: DVec3) -> bool {

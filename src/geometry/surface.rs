@@ -540,16 +540,49 @@ impl Surface {
             let v = (a - o).dot((b - o).cross(d - o));
             volume[c] += if flip[t] { -v } else { v };
         }
-        let triangles = self
-            .triangles
-            .iter()
-            .enumerate()
-            .map(|(t, tri)| {
+        // Nesting: a shell inside an odd number of others bounds a cavity (or a hole in a
+        // hole...), so it faces inwards; winding numbers then alternate 1, 0, 1... like parity.
+        let outward = |t: usize| {
+            let tri = self.triangles[t];
+            if flip[t] ^ (volume[component[t] as usize] < 0.0) {
+                [tri[0], tri[2], tri[1]]
+            } else {
+                tri
+            }
+        };
+        let mut depth = vec![0u32; count as usize];
+        if count > 1 {
+            let mut probe = vec![None; count as usize];
+            for t in 0..n {
+                probe[component[t] as usize].get_or_insert(self.vertices[self.triangles[t][0] as usize]);
+            }
+            let mut winding = vec![vec![0.0f64; count as usize]; count as usize];
+            for t in 0..n {
                 let c = component[t] as usize;
-                if flip[t] ^ (volume[c] < 0.0) {
+                let [a, b, d] = outward(t).map(|v| self.vertices[v as usize]);
+                for (other, p) in probe.iter().enumerate() {
+                    if other != c
+                        && let Some(p) = p
+                    {
+                        winding[other][c] += solid_angle(a - *p, b - *p, d - *p);
+                    }
+                }
+            }
+            for (c, row) in winding.iter().enumerate() {
+                depth[c] = row
+                    .iter()
+                    .enumerate()
+                    .filter(|&(o, w)| o != c && *w / (4.0 * std::f64::consts::PI) > 0.5)
+                    .count() as u32;
+            }
+        }
+        let triangles = (0..n)
+            .map(|t| {
+                let tri = outward(t);
+                if depth[component[t] as usize] % 2 == 1 {
                     [tri[0], tri[2], tri[1]]
                 } else {
-                    *tri
+                    tri
                 }
             })
             .collect();
@@ -1867,10 +1900,12 @@ mod tests {
         let o = s.oriented();
         o.validate().unwrap();
         let v = o.signed_volume();
-        let expected = 4.0 / 3.0 * PI * (8.0 + 1.0) + 1.0 / 6.0;
+        // The inner sphere bounds a cavity: it faces inwards, so its volume counts negative
+        // and the winding number inside it is 0.
+        let expected = 4.0 / 3.0 * PI * (8.0 - 1.0) + 1.0 / 6.0;
         assert!((v - expected).abs() < 0.1 * expected, "{v}");
         let index = SurfaceIndex::new(&o);
-        assert!((index.winding_number(DVec3::splat(0.1)) - 2.0).abs() < 0.02);
+        assert!(index.winding_number(DVec3::splat(0.1)).abs() < 0.02);
         assert!((index.winding_number(DVec3::new(1.5, 0.0, 0.0)) - 1.0).abs() < 0.02);
         assert!((index.winding_number(DVec3::new(5.1, 5.1, 5.1)) - 1.0).abs() < 0.02);
         assert!(index.winding_number(DVec3::new(3.0, 0.0, 0.0)).abs() < 0.02);

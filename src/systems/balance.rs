@@ -116,11 +116,14 @@ mod tests {
         for dim in [2, 3] {
             let mut world = world(dim);
             crate::systems::refine::ensure_root(&mut world);
-            // Refine towards the origin corner down to level 6.
+            // Refine towards the centre of the root down to level 6: the deep cells end up
+            // next to level-1 cells across the centre.
+            let half = crate::components::keys::ROOT_UNITS / 2;
+            let centre = if dim == 3 { [half, half, half] } else { [half, half, 0] };
             for _ in 0..6 {
                 let deepest = {
                     let index = world.resource::<CellIndex>();
-                    let key = index.leaf_at([0, 0, 0], 0).unwrap();
+                    let key = index.leaf_at(centre, 0).unwrap();
                     vec![key.1]
                 };
                 split_leaves(&mut world, &deepest);

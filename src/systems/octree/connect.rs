@@ -103,7 +103,12 @@ pub fn connect_octree(world: &mut World) {
             let entity = world.entity(e);
             (entity.get::<Position>().unwrap().0, entity.get::<VertexId>().unwrap().0)
         };
-        let class_of = |key: CellKey| classify_signs(cell_samples(&grid, key).iter().map(|s| s.sign));
+        // Every cell's class once: faces look at both sides.
+        let classes: rustc_hash::FxHashMap<CellKey, CellClass> = cells
+            .par_iter()
+            .map(|(cell, _)| (cell.key, classify_signs(cell_samples(&grid, cell.key).iter().map(|s| s.sign))))
+            .collect();
+        let class_of = |key: CellKey| classes[&key];
         let outputs: Vec<CellOutput> = cells
             .par_iter()
             .map(|&(cell, minimizers)| {

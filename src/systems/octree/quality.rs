@@ -3,49 +3,58 @@
 
 use bevy_ecs::prelude::*;
 
-use crate::mesh::TetMesh;
+use crate::mesh::{Region, TetMesh};
 use crate::resources::{InputBoundary, MeshOutput};
-use crate::systems::quality::{QualityOutcome, improve, vertex_mobility};
+use crate::systems::quality::{AngleRange, Mobility, QualityOutcome, improve, vertex_mobility};
 
 use super::dihedral_score;
 
-/// Range of the dihedral angles of a tet mesh.
-pub fn dihedral_range(mesh: &TetMesh) -> (f64, f64) {
-    use rayon::prelude::*;
-    mesh.elements
-        .par_iter()
-        .map(|t| {
-            let [a, b, c, d] = t.map(|v| mesh.vertices[v as usize]);
-            let angles = crate::check::dihedral_angles(a, b, c, d);
-            (
-                angles.iter().copied().fold(180.0, f64::min),
-                angles.iter().copied().fold(0.0, f64::max),
-            )
-        })
-        .reduce(|| (180.0, 0.0), |x, y| (x.0.min(y.0), x.1.max(y.1)))
+/// Dihedral angle range of each region (interior, exterior) of a tet mesh.
+pub fn dihedral_ranges(mesh: &TetMesh) -> [AngleRange; 2] {
+    let target = (crate::TET_MIN_DIHEDRAL, crate::TET_MAX_DIHEDRAL);
+    let mut ranges = [AngleRange::EMPTY; 2];
+    for (t, region) in mesh.elements.iter().zip(&mesh.regions) {
+        let [a, b, c, d] = t.map(|v| mesh.vertices[v as usize]);
+        let angles = crate::check::dihedral_angles(a, b, c, d);
+        let lo = angles.iter().copied().fold(180.0, f64::min);
+        let hi = angles.iter().copied().fold(0.0, f64::max);
+        ranges[usize::from(*region == Region::Exterior)].add(lo, hi, target);
+    }
+    ranges
 }
+
+/// Tets whose angles stay this many degrees inside the target range are left alone: the 3D
+/// stage is costly (dozens of candidate positions per vertex, each scored over its whole
+/// star), so it concentrates on the bad tets.
+pub const QUALITY_TARGET: f64 = -2.0;
+/// Sweeps over the vertices of bad tets.
+pub const QUALITY_SWEEPS: usize = 3;
 
 /// Lifts tets outside [12.04°, 129.25°] (with a margin) by moving their vertices.
 pub fn quality_octree(world: &mut World) {
     let boundary = world.resource::<InputBoundary>().0.clone();
     let mut mesh = std::mem::take(&mut world.resource_mut::<MeshOutput<4>>().0);
-    let mobility = vertex_mobility(world, mesh.vertices.len());
-    let (min_before, max_before) = dihedral_range(&mesh);
+    let mut mobility = vertex_mobility(world, mesh.vertices.len());
+    // Vertices the connect stage added: ghosts on the root box stay, points of split faces lie
+    // on the surface.
+    let entity_vertices = world.query::<&crate::components::VertexId>().iter(world).count();
+    let (lo, hi) = world.resource::<crate::resources::Domain>().bounds();
+    let eps = (hi - lo).length() * 1e-12;
+    for v in entity_vertices..mesh.vertices.len() {
+        let p = mesh.vertices[v];
+        let on_box = (0..3).any(|a| (p[a] - lo[a]).abs() <= eps || (p[a] - hi[a]).abs() <= eps);
+        mobility[v] = if on_box { Mobility::Fixed } else { Mobility::OnBoundary };
+    }
+    let before = dihedral_ranges(&mesh);
     let moved = improve(
         &mut mesh,
         &mobility,
         |p| boundary.closest(p).point,
         |[a, b, c, d]| dihedral_score(a, b, c, d),
-        0.5,
-        6,
+        QUALITY_TARGET,
+        QUALITY_SWEEPS,
     );
-    let (min_after, max_after) = dihedral_range(&mesh);
-    world.insert_resource(QualityOutcome {
-        min_before,
-        max_before,
-        min_after,
-        max_after,
-        moved,
-    });
+    let after = dihedral_ranges(&mesh);
+    world.insert_resource(QualityOutcome::from_ranges(before, after, moved, 0));
     world.resource_mut::<MeshOutput<4>>().0 = mesh;
 }

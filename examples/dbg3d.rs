@@ -1,0 +1,30 @@
+use dcmesh::components::*;
+use dcmesh::geometry::surface::shapes;
+use dcmesh::*;
+fn main() {
+    let level: u8 = std::env::args().nth(1).map(|s| s.parse().unwrap()).unwrap_or(5);
+    let options = Options { region: RegionSelection::Both, max_level: level, min_level: 3, quality: false, ..Options::default_3d() };
+    let solid = tet::solid_from_surface(&shapes::torus(1.0, 0.35, 128, 64)).unwrap();
+    let mut p = tet::pipeline(solid, &options).unwrap();
+    p.run();
+    let world = p.world_mut();
+    let mut kinds = std::collections::HashMap::new();
+    let mut q = world.query::<(&VertexId, &Sign, &GridSize)>();
+    for (id, s, g) in q.iter(world) { kinds.insert(id.0, format!("{:?}{:.3}", s, g.0).replace("OnBoundary","0").replace("Inside","+").replace("Outside","-")); }
+    let mut q = world.query::<(&VertexId, &Minimizer)>();
+    for (id, m) in q.iter(world) { kinds.insert(id.0, if m.extra {"X".into()} else if m.on_boundary {"M".into()} else {"C".into()}); }
+    let mesh = &world.resource::<resources::MeshOutput<4>>().0;
+    let mut hist = std::collections::BTreeMap::new();
+    let mut shown = 0;
+    for t in &mesh.elements {
+        let pts = t.map(|v| mesh.vertices[v as usize]);
+        if check::signed_measure(pts) <= 0.0 {
+            let mut k: Vec<String> = t.iter().map(|v| kinds.get(v).cloned().unwrap_or("N".into())).collect();
+            k.sort();
+            if shown < 10 { println!("{:?} at {:?}", k, pts[0]); shown += 1; }
+            let mut kk: Vec<String> = k.iter().map(|s| s.chars().next().unwrap().to_string()).collect(); kk.sort();
+            *hist.entry(kk.join("")).or_insert(0) += 1;
+        }
+    }
+    println!("{hist:?} requests {}", world.resource::<resources::RefineRequests>().0.len());
+}
