@@ -3,8 +3,12 @@ use dcmesh::geometry::surface::shapes;
 use dcmesh::*;
 fn main() {
     let level: u8 = std::env::args().nth(1).map(|s| s.parse().unwrap()).unwrap_or(5);
-    let options = Options { region: RegionSelection::Both, max_level: level, min_level: 3, quality: false, ..Options::default_3d() };
-    let solid = tet::solid_from_surface(&shapes::torus(1.0, 0.35, 128, 64)).unwrap();
+    let options = Options { region: RegionSelection::Both, max_level: level, min_level: 3, quality: std::env::var("Q").is_ok(), ..Options::default_3d() };
+    let surface = match std::env::args().nth(2) {
+        Some(path) => io::read_surface(std::path::Path::new(&path)).unwrap(),
+        None => shapes::torus(1.0, 0.35, 128, 64),
+    };
+    let solid = tet::solid_from_surface(&surface).unwrap();
     let mut p = tet::pipeline(solid, &options).unwrap();
     p.run();
     let world = p.world_mut();
@@ -27,4 +31,23 @@ fn main() {
         }
     }
     println!("{hist:?} requests {}", world.resource::<resources::RefineRequests>().0.len());
+    let boundary = world.resource::<resources::InputBoundary>().0.clone();
+    let mut regions = vec![0u8; mesh.vertices.len()];
+    for (t, r) in mesh.elements.iter().zip(&mesh.regions) { for &v in t { regions[v as usize] |= *r as u8; } }
+    for (v, &r) in regions.iter().enumerate() {
+        if r == 3 {
+            let d = boundary.distance(mesh.vertices[v]);
+            if d > 1e-9 {
+                println!("interface vertex {v} kind {:?} off by {d} at {:?}", kinds.get(&(v as u32)), mesh.vertices[v]);
+                for (t, r) in mesh.elements.iter().zip(&mesh.regions) {
+                    if t.contains(&(v as u32)) {
+                        let k: Vec<String> = t.iter().map(|w| kinds.get(w).cloned().unwrap_or("N".into())).collect();
+                        println!("   {:?} {:?}", r, k);
+                    }
+                }
+            }
+        }
+    }
 }
+#[allow(dead_code)]
+fn unused() {}

@@ -12,19 +12,22 @@ use crate::report::MeshResult;
 use crate::resources::{Domain, InputBoundary, MeshOutput, RefineRequests};
 use crate::systems::quality::QualityOutcome;
 
-/// How many times the pipeline reruns to refine cells where it could not build valid elements.
-pub const REPAIR_ROUNDS: usize = 4;
+/// How many times the 2D pipeline reruns to refine cells where it could not build valid
+/// elements. In 3D, refining such cells was measured to create new bad configurations faster
+/// than it removed old ones (bunny: 1 inverted tet became 88), so the 3D mesher relies on the
+/// quality stage instead and reruns zero times.
+pub const REPAIR_ROUNDS_2D: usize = 4;
 
 /// Runs the pipeline; where a cell's minimizer could not be placed inside it, or an element
-/// comes out inverted, refines those cells and runs again (at most [`REPAIR_ROUNDS`] times).
+/// comes out inverted, refines those cells and runs again (at most `rounds` times).
 /// Returns the elements of both regions.
-pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline) -> Mesh<N> {
-    for round in 0..=REPAIR_ROUNDS {
+pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline, rounds: usize) -> Mesh<N> {
+    for round in 0..=rounds {
         pipeline.run();
         let bad = cells_of_inverted_elements::<N>(pipeline.world_mut());
         let world = pipeline.world_mut();
         world.resource_mut::<RefineRequests>().0.extend(bad);
-        if world.resource::<RefineRequests>().0.is_empty() || round == REPAIR_ROUNDS {
+        if world.resource::<RefineRequests>().0.is_empty() || round == rounds {
             break;
         }
         pipeline.rewind();
@@ -61,7 +64,8 @@ fn cells_of_inverted_elements<const N: usize>(world: &mut World) -> Vec<CellKey>
 
 /// Runs with repair and packs the selected region(s) with timings and the quality outcome.
 pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> MeshResult<N> {
-    let mesh = run_with_repair::<N>(pipeline);
+    let rounds = if N == 3 { REPAIR_ROUNDS_2D } else { 0 };
+    let mesh = run_with_repair::<N>(pipeline, rounds);
     let region = options.region;
     let world = pipeline.world();
     MeshResult {

@@ -81,7 +81,7 @@ impl Options {
     /// stops four levels earlier than the quadtree.
     pub fn default_3d() -> Options {
         Options {
-            max_level: 7,
+            max_level: 6,
             min_level: 3,
             ..Options::default()
         }

@@ -49,11 +49,26 @@ pub fn classify_signs(signs: impl Iterator<Item = Sign>) -> CellClass {
     }
 }
 
-/// The grid points on a cell's boundary: corners and hanging nodes of all six faces.
+/// The grid points on a cell's boundary: corners, edge midpoints and face centres that are
+/// grid points (the latter where four finer neighbours meet on a face). The cell's class must
+/// see all of them, since its cone reaches every one.
 pub fn cell_samples(grid: &GridView, key: CellKey) -> SmallVec<[GridSample; 26]> {
     let mut keys: SmallVec<[GridKey; 32]> = SmallVec::new();
+    let half = key.size() / 2;
     for side in Side::ALL {
         keys.extend(face_polygon(key, side, |k| grid.contains(k)));
+        if half > 0 {
+            let mut centre = key.origin;
+            centre[(side.axis + 1) % 3] += half;
+            centre[(side.axis + 2) % 3] += half;
+            if side.positive {
+                centre[side.axis] += key.size();
+            }
+            let centre = GridKey::new(centre);
+            if grid.contains(centre) {
+                keys.push(centre);
+            }
+        }
     }
     keys.sort_unstable();
     keys.dedup();

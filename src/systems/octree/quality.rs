@@ -45,6 +45,20 @@ pub fn quality_octree(world: &mut World) {
         let on_box = (0..3).any(|a| (p[a] - lo[a]).abs() <= eps || (p[a] - hi[a]).abs() <= eps);
         mobility[v] = if on_box { Mobility::Fixed } else { Mobility::OnBoundary };
     }
+    // Only vertices where the two regions meet must stay on the surface; a surface vertex
+    // whose elements are all on one side may move freely, which frees slivers whose four
+    // vertices all lie on the surface.
+    let mut touches = vec![0u8; mesh.vertices.len()];
+    for (t, r) in mesh.elements.iter().zip(&mesh.regions) {
+        for &v in t {
+            touches[v as usize] |= *r as u8;
+        }
+    }
+    for (m, t) in mobility.iter_mut().zip(&touches) {
+        if *m == Mobility::OnBoundary && *t != 3 {
+            *m = Mobility::Free;
+        }
+    }
     let before = dihedral_ranges(&mesh);
     let moved = improve(
         &mut mesh,
