@@ -72,7 +72,8 @@ struct MeshingSchedule;
 /// Wall time of one stage run.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct StageTiming {
-    #[serde(serialize_with = "serialize_stage")]
+    /// Written as `"name"` in reports.
+    #[serde(rename = "name", serialize_with = "serialize_stage")]
     pub stage: Stage,
     pub seconds: f64,
 }

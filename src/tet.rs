@@ -20,6 +20,7 @@ pub fn pipeline(solid: Solid, options: &Options) -> Result<Pipeline> {
     let solid = Arc::new(solid);
     let (lo, hi) = solid.surface.bounding_box();
     let mut world = World::new();
+    crate::components::register_all(&mut world);
     world.insert_resource(Settings(options.clone()));
     world.insert_resource(Domain::around(3, lo, hi));
     world.insert_resource(InputBoundary(solid.clone()));

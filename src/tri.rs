@@ -50,6 +50,7 @@ pub fn pipeline(curve: Curve, options: &Options) -> Result<Pipeline> {
     let curve = Arc::new(curve);
     let (lo, hi) = (curve.min.extend(0.0), curve.max.extend(0.0));
     let mut world = World::new();
+    crate::components::register_all(&mut world);
     world.insert_resource(Settings(options.clone()));
     world.insert_resource(Domain::around(2, lo, hi));
     world.insert_resource(InputBoundary(curve.clone()));
