@@ -68,7 +68,98 @@ pub fn quality_octree(world: &mut World) {
         QUALITY_TARGET,
         QUALITY_SWEEPS,
     );
+    untangle(&mut mesh, &mobility, |p| boundary.closest(p).point, 8);
     let after = dihedral_ranges(&mesh);
     world.insert_resource(QualityOutcome::from_ranges(before, after, moved, 0));
     world.resource_mut::<MeshOutput<4>>().0 = mesh;
+}
+
+/// Last resort against inverted tets left by the vertex moves: for each vertex of an inverted
+/// tet, try positions (the centroid of its star, pattern steps) that lower the number of
+/// non-positive tets around it, then raise the worst score. Returns how many remain inverted.
+pub fn untangle(mesh: &mut TetMesh, mobility: &[Mobility], project: impl Fn(glam::DVec3) -> glam::DVec3, sweeps: usize) -> usize {
+    use glam::DVec3;
+    let mut stars: Vec<Vec<u32>> = vec![Vec::new(); mesh.vertices.len()];
+    for (i, t) in mesh.elements.iter().enumerate() {
+        for &v in t {
+            stars[v as usize].push(i as u32);
+        }
+    }
+    let inverted = |mesh: &TetMesh| -> Vec<u32> {
+        (0..mesh.elements.len() as u32)
+            .filter(|&e| {
+                let [a, b, c, d] = mesh.elements[e as usize].map(|v| mesh.vertices[v as usize]);
+                super::orient3(a, b, c, d) <= 0.0
+            })
+            .collect()
+    };
+    let evaluate = |mesh: &TetMesh, v: u32, at: DVec3| {
+        let mut bad = 0usize;
+        let mut worst = f64::INFINITY;
+        for &e in &stars[v as usize] {
+            let p = mesh.elements[e as usize].map(|w| if w == v { at } else { mesh.vertices[w as usize] });
+            let s = dihedral_score(p[0], p[1], p[2], p[3]);
+            if s <= -180.0 {
+                bad += 1;
+            }
+            worst = worst.min(s);
+        }
+        (bad, worst)
+    };
+    let mut directions: Vec<DVec3> = Vec::new();
+    for axis in 0..3 {
+        for sign in [-1.0, 1.0] {
+            let mut d = DVec3::ZERO;
+            d[axis] = sign;
+            directions.push(d);
+        }
+    }
+    for x in [-1.0, 1.0] {
+        for y in [-1.0, 1.0] {
+            for z in [-1.0, 1.0] {
+                directions.push(DVec3::new(x, y, z).normalize());
+            }
+        }
+    }
+    for _ in 0..sweeps {
+        let bad = inverted(mesh);
+        if bad.is_empty() {
+            return 0;
+        }
+        let mut vertices: Vec<u32> = bad
+            .iter()
+            .flat_map(|&e| mesh.elements[e as usize])
+            .filter(|&v| mobility[v as usize] != Mobility::Fixed)
+            .collect();
+        vertices.sort_unstable();
+        vertices.dedup();
+        for v in vertices {
+            let here = mesh.vertices[v as usize];
+            let star = &stars[v as usize];
+            let others: Vec<DVec3> = star
+                .iter()
+                .flat_map(|&e| mesh.elements[e as usize])
+                .filter(|&w| w != v)
+                .map(|w| mesh.vertices[w as usize])
+                .collect();
+            let centroid = others.iter().copied().sum::<DVec3>() / others.len().max(1) as f64;
+            let shortest = others.iter().map(|&p| (p - here).length()).fold(f64::INFINITY, f64::min);
+            let mut candidates = vec![centroid, (centroid + here) * 0.5];
+            for step in [0.5, 0.25, 0.1] {
+                candidates.extend(directions.iter().map(|d| here + *d * (step * shortest)));
+            }
+            let mut best = (evaluate(mesh, v, here), here);
+            for mut at in candidates {
+                if mobility[v as usize] == Mobility::OnBoundary {
+                    at = project(at);
+                }
+                let (bad, worst) = evaluate(mesh, v, at);
+                if bad < best.0.0 || (bad == best.0.0 && worst > best.0.1 + 1e-9) {
+                    best = ((bad, worst), at);
+                }
+            }
+            mesh.vertices[v as usize] = best.1;
+        }
+    }
+    inverted(mesh).len()
 }
