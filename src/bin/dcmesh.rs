@@ -132,9 +132,6 @@ fn finish<const N: usize>(
         ));
     }
     let report = result.report();
-    if let Some(path) = &args.report {
-        write_report(path, args, options, &report).map_err(|e| e.to_string())?;
-    }
     if !report.valid {
         return Err(format!(
             "{}: the mesh failed its invariant check, nothing written: {}",
@@ -143,6 +140,9 @@ fn finish<const N: usize>(
         ));
     }
     dcmesh::io::write_mesh(&args.output, &result.mesh).map_err(|e| e.to_string())?;
+    if let Some(path) = &args.report {
+        write_report(path, args, options, &report).map_err(|e| e.to_string())?;
+    }
     if !args.quiet {
         let range = |lo: Option<f64>, hi: Option<f64>| {
             format!("[{:.2}°, {:.2}°]", lo.unwrap_or(f64::NAN), hi.unwrap_or(f64::NAN))

@@ -484,8 +484,9 @@ impl Surface {
 
     /// A copy where the triangles of each connected component run consistently (flipped
     /// to agree with their neighbours across edges shared by two triangles) and each
-    /// component encloses a positive volume (outward normals). Nested shells all end up
-    /// outward; inside and outside are then told by winding number.
+    /// component faces outward, except that a component inside an odd number of others faces
+    /// inward: inside and outside then follow the even-odd rule of nesting (a shell's cavity
+    /// is outside, an island in it inside), whatever orientation the input had.
     ///
     /// Triangles with out-of-range indices are left as they are.
     pub fn oriented(&self) -> Surface {
@@ -553,8 +554,8 @@ impl Surface {
         let mut depth = vec![0u32; count as usize];
         if count > 1 {
             let mut probe = vec![None; count as usize];
-            for t in 0..n {
-                probe[component[t] as usize].get_or_insert(self.vertices[self.triangles[t][0] as usize]);
+            for (c, tri) in component.iter().zip(&self.triangles) {
+                probe[*c as usize].get_or_insert(self.vertices[tri[0] as usize]);
             }
             let mut winding = vec![vec![0.0f64; count as usize]; count as usize];
             for t in 0..n {

@@ -40,10 +40,9 @@ pub fn quality_octree(world: &mut World) {
     let entity_vertices = world.query::<&crate::components::VertexId>().iter(world).count();
     let (lo, hi) = world.resource::<crate::resources::Domain>().bounds();
     let eps = (hi - lo).length() * 1e-12;
-    for v in entity_vertices..mesh.vertices.len() {
-        let p = mesh.vertices[v];
+    for (m, p) in mobility.iter_mut().zip(&mesh.vertices).skip(entity_vertices) {
         let on_box = (0..3).any(|a| (p[a] - lo[a]).abs() <= eps || (p[a] - hi[a]).abs() <= eps);
-        mobility[v] = if on_box { Mobility::Fixed } else { Mobility::OnBoundary };
+        *m = if on_box { Mobility::Fixed } else { Mobility::OnBoundary };
     }
     // Only vertices where the two regions meet must stay on the surface; a surface vertex
     // whose elements are all on one side may move freely, which frees slivers whose four

@@ -47,8 +47,8 @@ pub fn feature_error(solid: &Solid, lo: DVec3, size: f64) -> f64 {
     error
 }
 
-/// True when the triangles in the cell are not one connected, near-planar piece.
-pub fn not_one_planar_piece(solid: &Solid, triangles: &[u32]) -> bool {
+/// True when the triangles in the cell bend more than [`PLANARITY_DEG`] from their mean normal.
+pub fn not_planar(solid: &Solid, triangles: &[u32]) -> bool {
     if triangles.len() <= 1 {
         return false;
     }
@@ -61,10 +61,15 @@ pub fn not_one_planar_piece(solid: &Solid, triangles: &[u32]) -> bool {
         .sum::<DVec3>()
         .normalize_or_zero();
     let limit = PLANARITY_DEG.to_radians().cos();
-    if triangles.iter().any(|&t| solid.normal(t).dot(mean) < limit) {
-        return true;
+    triangles.iter().any(|&t| solid.normal(t).dot(mean) < limit)
+}
+
+/// True when the triangles in the cell are not connected through shared vertices: two
+/// pieces of surface (two shells, or two sides of a thin part) pass through the cell.
+pub fn disconnected(solid: &Solid, triangles: &[u32]) -> bool {
+    if triangles.len() <= 1 {
+        return false;
     }
-    // Connected through shared vertices?
     let vertices: SmallVec<[[u32; 3]; 16]> = triangles
         .iter()
         .map(|&t| solid.surface.triangles[t as usize])
@@ -87,9 +92,15 @@ pub fn not_one_planar_piece(solid: &Solid, triangles: &[u32]) -> bool {
     reached.iter().any(|r| !r)
 }
 
+/// How many levels beyond `max_level` topology refinement (two surface pieces in one cell)
+/// may go: the paper requires it to preserve the input's topology, and a cap keeps surfaces
+/// that touch from refining forever.
+pub const TOPOLOGY_EXTRA_LEVELS: u8 = 6;
+
 /// The octree rule: split below `min_level`; between `min_level` and `max_level`, split a
 /// boundary cell when its ERROR exceeds the tolerance (relative to the bounding-box diagonal)
-/// or its surface is not one planar piece.
+/// or its surface is not planar; up to [`TOPOLOGY_EXTRA_LEVELS`] beyond `max_level`, split a
+/// cell that two separate surface pieces pass through.
 pub fn refine_octree(world: &mut World) {
     let settings = world.resource::<Settings>().0.clone();
     let domain = *world.resource::<Domain>();
@@ -101,10 +112,25 @@ pub fn refine_octree(world: &mut World) {
         if key.level < min_level {
             return true;
         }
-        if key.level >= settings.max_level || triangles.is_empty() {
+        if triangles.is_empty() {
             return false;
         }
-        if not_one_planar_piece(&solid, triangles) {
+        let topology_limit = (settings.max_level + TOPOLOGY_EXTRA_LEVELS).min(crate::options::LEVEL_LIMIT);
+        if key.level < topology_limit {
+            // Grid points move by up to half a cell towards the surface, so look half a cell
+            // beyond the cell: two pieces there can both pull on its corners.
+            let (lo, hi) = domain.cell_box(key);
+            let reach = DVec3::splat(domain.cell_size(key) * 0.5);
+            let mut near = Vec::new();
+            solid.index.triangles_in_box(lo - reach, hi + reach, &mut near);
+            if disconnected(&solid, &near) {
+                return true;
+            }
+        }
+        if key.level >= settings.max_level {
+            return false;
+        }
+        if not_planar(&solid, triangles) {
             return true;
         }
         let (lo, _) = domain.cell_box(key);
