@@ -98,7 +98,10 @@ fn mesh_and_check(
     check.assert_valid();
     assert_eq!(check.non_positive, 0, "{name}: non-positive elements");
     assert_eq!(check.overshared_faces, 0, "{name}: overshared edges");
-    assert_eq!(check.orientation_conflicts, 0, "{name}: orientation conflicts");
+    assert_eq!(
+        check.orientation_conflicts, 0,
+        "{name}: orientation conflicts"
+    );
     assert_eq!(check.open_boundary, 0, "{name}: open boundary");
     assert_eq!(
         check.far_boundary_vertices, 0,
@@ -106,7 +109,9 @@ fn mesh_and_check(
         check.max_boundary_distance
     );
     if options.region == RegionSelection::Both {
-        let error = check.tiling_error.expect("tiling is measured with both regions");
+        let error = check
+            .tiling_error
+            .expect("tiling is measured with both regions");
         assert!(error < 1e-9, "{name}: tiling error {error:e}");
         assert_eq!(check.unmatched_boundary, 0, "{name}: unmatched boundary");
         assert!(check.interface_faces > 0, "{name}: no interface");
@@ -118,7 +123,8 @@ fn mesh_and_check(
 /// enclosed area.
 fn validity(name: &str, fine: bool) {
     let (contours, area) = shape(name);
-    let (both, both_check) = mesh_and_check(name, &contours, &settings(fine, RegionSelection::Both));
+    let (both, both_check) =
+        mesh_and_check(name, &contours, &settings(fine, RegionSelection::Both));
     let (_, interior_check) =
         mesh_and_check(name, &contours, &settings(fine, RegionSelection::Interior));
     let (exterior, exterior_check) =
@@ -153,7 +159,10 @@ fn validity(name: &str, fine: bool) {
     let (lo, hi) = both.root_box;
     let box_area = (hi.x - lo.x) * (hi.y - lo.y);
     let relative = (exterior_check.measure_exterior - (box_area - area)).abs() / box_area;
-    assert!(relative < 0.01, "{name} ({setting}): exterior area off by {relative:e}");
+    assert!(
+        relative < 0.01,
+        "{name} ({setting}): exterior area off by {relative:e}"
+    );
 }
 
 /// Invariant 5: every angle of the interior and exterior meshes within the guaranteed range.
@@ -257,10 +266,16 @@ fn circle_hausdorff_is_small() {
 #[test]
 fn finer_settings_approximate_the_circle_better() {
     let contours = [shapes::circle(DVec2::ZERO, 1.0)];
-    let (coarse, coarse_check) =
-        mesh_and_check("circle", &contours, &settings(false, RegionSelection::Interior));
-    let (fine, fine_check) =
-        mesh_and_check("circle", &contours, &settings(true, RegionSelection::Interior));
+    let (coarse, coarse_check) = mesh_and_check(
+        "circle",
+        &contours,
+        &settings(false, RegionSelection::Interior),
+    );
+    let (fine, fine_check) = mesh_and_check(
+        "circle",
+        &contours,
+        &settings(true, RegionSelection::Interior),
+    );
     assert!(fine.hausdorff_rel() < coarse.hausdorff_rel());
     assert!((fine_check.measure_interior - PI).abs() < (coarse_check.measure_interior - PI).abs());
     assert!(fine_check.elements > coarse_check.elements);
@@ -269,7 +284,8 @@ fn finer_settings_approximate_the_circle_better() {
 #[test]
 fn report_matches_check() {
     let contours = [shapes::circle(DVec2::ZERO, 1.0)];
-    let (result, check) = mesh_and_check("circle", &contours, &settings(false, RegionSelection::Both));
+    let (result, check) =
+        mesh_and_check("circle", &contours, &settings(false, RegionSelection::Both));
     let report = result.report();
     assert!(report.valid && report.problems.is_empty());
     assert_eq!(report.dimension, 2);
@@ -280,10 +296,15 @@ fn report_matches_check() {
     assert_eq!(report.angle_min_deg, Some(check.angles.min_deg));
     assert_eq!(report.angle_max_deg, Some(check.angles.max_deg));
     assert_eq!(report.histogram.len(), 180);
-    assert_eq!(report.histogram.iter().sum::<u64>(), 3 * check.elements as u64);
+    assert_eq!(
+        report.histogram.iter().sum::<u64>(),
+        3 * check.elements as u64
+    );
     assert_eq!(report.target_deg, (TRI_MIN_ANGLE, TRI_MAX_ANGLE));
     assert!(report.dihedral_min_deg.is_none());
-    let quality = report.quality_stage.expect("the quality stage runs by default");
+    let quality = report
+        .quality_stage
+        .expect("the quality stage runs by default");
     assert!(quality.min_after >= quality.min_before - 1e-9);
     let names: Vec<&str> = report.stages.iter().map(|s| s.stage.name()).collect();
     assert_eq!(names, Stage::ALL.map(Stage::name));
@@ -363,7 +384,10 @@ fn pipeline_step_by_step() {
 
     assert_eq!(pipeline.step(), Some(Stage::Balance));
     let balanced = count::<Cell>(pipeline.world_mut());
-    assert!(balanced >= refined, "balance removed cells: {refined} -> {balanced}");
+    assert!(
+        balanced >= refined,
+        "balance removed cells: {refined} -> {balanced}"
+    );
     assert_eq!(pipeline.world().resource::<CellIndex>().0.len(), balanced);
     // Leaves tile the root box: their areas add up to it.
     {
@@ -381,12 +405,18 @@ fn pipeline_step_by_step() {
     {
         let world = pipeline.world_mut();
         let points = count::<GridPoint>(world);
-        assert!(points > balanced, "{points} grid points for {balanced} leaves");
+        assert!(
+            points > balanced,
+            "{points} grid points for {balanced} leaves"
+        );
         assert_eq!(world.resource::<GridIndex>().0.len(), points);
         let mut signs = world.query::<(&GridPoint, &Position, &Sign)>();
         assert_eq!(signs.iter(world).count(), points);
         let snapped = signs.iter(world).filter(|(_, _, s)| s.is_zero()).count();
-        let inside = signs.iter(world).filter(|(_, _, s)| **s == Sign::Inside).count();
+        let inside = signs
+            .iter(world)
+            .filter(|(_, _, s)| **s == Sign::Inside)
+            .count();
         assert!(snapped > 0 && inside > 0 && inside + snapped < points);
         // Every leaf corner is a grid point.
         let mut cells = world.query::<&Cell>();
@@ -394,7 +424,10 @@ fn pipeline_step_by_step() {
         let index = &world.resource::<GridIndex>().0;
         for cell in &cells {
             for corner in cell.key.corners(2) {
-                assert!(index.contains_key(&corner), "corner {corner:?} of {cell:?} missing");
+                assert!(
+                    index.contains_key(&corner),
+                    "corner {corner:?} of {cell:?} missing"
+                );
             }
         }
         assert_eq!(count::<Minimizer>(world), 0);
@@ -442,7 +475,7 @@ fn pipeline_step_by_step() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|t| t["stage"].as_str().unwrap())
+        .map(|t| t["name"].as_str().unwrap())
         .collect();
     assert_eq!(names, Stage::ALL.map(Stage::name));
 
@@ -468,7 +501,7 @@ fn replaced_minimize_stage_runs_in_its_place() {
         region: RegionSelection::Both,
         ..Options::default()
     };
-    let reference = tri::mesh_contours(&[shapes::circle(DVec2::ZERO, 1.0)], &options).unwrap();
+    let (reference, _) = mesh_and_check("circle", &[shapes::circle(DVec2::ZERO, 1.0)], &options);
 
     let mut pipeline = circle_pipeline(&options);
     pipeline.world_mut().init_resource::<MinimizeCalls>();
@@ -480,7 +513,9 @@ fn replaced_minimize_stage_runs_in_its_place() {
     assert_eq!(pipeline.step(), Some(Stage::Minimize));
     assert_eq!(pipeline.world().resource::<MinimizeCalls>().0, 1);
     pipeline.rewind();
-    let mesh = tri::run_with_repair(&mut pipeline);
+    // The repair loop of `mesh_contours`: runs the rest, reruns where elements came out
+    // inverted.
+    let result = dcmesh::mesher::run::<3>(&mut pipeline, &options);
     let calls = pipeline.world().resource::<MinimizeCalls>().0;
     let minimize_runs = pipeline
         .timings()
@@ -489,7 +524,6 @@ fn replaced_minimize_stage_runs_in_its_place() {
         .count();
     assert_eq!(calls, minimize_runs);
     assert!(calls >= 2);
-    let result = result_of(&pipeline, mesh);
     result.check().assert_valid();
     // The wrapped system builds the same mesh as the default one.
     assert_eq!(result.mesh.len(), reference.mesh.len());
@@ -505,9 +539,11 @@ fn noop_quality_stage_leaves_a_valid_mesh() {
     let curve = tri::curve_from_contours(&contours, &options).unwrap();
     let mut pipeline = tri::pipeline(curve, &options).unwrap();
     pipeline.set_stage(Stage::Quality, || {});
-    let mesh = tri::run_with_repair(&mut pipeline);
-    let result = result_of(&pipeline, mesh);
-    assert!(result.quality.is_none(), "the no-op quality stage wrote an outcome");
+    let result = dcmesh::mesher::run::<3>(&mut pipeline, &options);
+    assert!(
+        result.quality.is_none(),
+        "the no-op quality stage wrote an outcome"
+    );
     let check = result.check();
     check.assert_valid();
     assert!(check.tiling_error.unwrap() < 1e-9);
@@ -515,14 +551,14 @@ fn noop_quality_stage_leaves_a_valid_mesh() {
     assert_eq!(&names[..7], &Stage::ALL.map(Stage::name));
 
     // Same as switching the quality stage off through the options.
-    let without = tri::mesh_contours(
+    let (without, _) = mesh_and_check(
+        "flower without quality",
         &contours,
         &Options {
             quality: false,
             ..options.clone()
         },
-    )
-    .unwrap();
+    );
     assert!(without.quality.is_none());
     assert_eq!(without.mesh.len(), result.mesh.len());
     assert_eq!(without.mesh.vertices.len(), result.mesh.vertices.len());
@@ -545,4 +581,24 @@ fn thread_counts_give_the_same_mesh() {
     let all = mesh(0);
     assert_eq!(one.len(), all.len());
     assert_eq!(one.vertices.len(), all.vertices.len());
+}
+
+#[test]
+fn switching_stages_off_keeps_meshes_valid() {
+    for (name, contours) in [
+        ("flower", vec![shapes::flower(0.3, 5.0)]),
+        ("annulus", shapes::annulus(1.0, 0.5)),
+    ] {
+        for (extra_minimizers, quality) in [(true, false), (false, true), (false, false)] {
+            let options = Options {
+                region: RegionSelection::Both,
+                extra_minimizers,
+                quality,
+                ..Options::default()
+            };
+            let what = format!("{name} (extra_minimizers {extra_minimizers}, quality {quality})");
+            let (result, _) = mesh_and_check(&what, &contours, &options);
+            assert_eq!(result.quality.is_some(), quality, "{what}");
+        }
+    }
 }

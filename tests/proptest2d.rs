@@ -6,13 +6,22 @@
 use std::f64::consts::TAU;
 use std::sync::Mutex;
 
-use dcmesh::{Contour, Options, RegionSelection, Segment, TRI_MAX_ANGLE, TRI_MIN_ANGLE, shapes, tri};
+use dcmesh::{
+    Contour, Options, RegionSelection, Segment, TRI_MAX_ANGLE, TRI_MIN_ANGLE, shapes, tri,
+};
 use glam::{DMat2, DVec2};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, FileFailurePersistence, TestRunner};
+use proptest::test_runner::{Config, FileFailurePersistence, RngAlgorithm, TestRng, TestRunner};
 
 /// Cases per run: each meshes one curve with default options (well under a second).
 const CASES: u32 = 24;
+
+fn cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(CASES)
+}
 
 /// Largest Σ |a_k| (k + 2): bounds r' (and keeps r'' moderate), so the curve is smooth and,
 /// with r >= 1 - Σ |a_k| > 0.55, star-shaped hence simple.
@@ -99,13 +108,20 @@ impl Seen {
 fn random_smooth_curves_give_valid_meshes() {
     let seen: Mutex<Vec<Seen>> = Mutex::new(Vec::new());
     let config = Config {
-        cases: CASES,
+        cases: cases(),
         max_shrink_iters: 64,
-        source_file: Some(file!()),
-        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("regressions"))),
+        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
+            "proptest-regressions/proptest2d.txt",
+        ))),
         ..Config::default()
     };
-    let mut runner = TestRunner::new(config);
+    // A fixed seed: CI sees the same curves every run. Set PROPTEST_RANDOM=1 for fresh
+    // ones (and PROPTEST_CASES=N for more).
+    let mut runner = if std::env::var_os("PROPTEST_RANDOM").is_some() {
+        TestRunner::new(config)
+    } else {
+        TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha))
+    };
     let options = Options {
         region: RegionSelection::Both,
         ..Options::default()
@@ -126,11 +142,20 @@ fn random_smooth_curves_give_valid_meshes() {
 
         // Interior area: π (1 + Σ a_k² / 2) for r = 1 + Σ a_k cos(...), times scale².
         let area = std::f64::consts::PI
-            * (1.0 + case.coefficients.iter().map(|c| c.0 * c.0 / 2.0).sum::<f64>())
+            * (1.0
+                + case
+                    .coefficients
+                    .iter()
+                    .map(|c| c.0 * c.0 / 2.0)
+                    .sum::<f64>())
             * case.scale
             * case.scale;
         let relative = (check.measure_interior - area).abs() / area;
-        prop_assert!(relative < 0.01, "interior area {} vs {area} ({relative:e})", check.measure_interior);
+        prop_assert!(
+            relative < 0.01,
+            "interior area {} vs {area} ({relative:e})",
+            check.measure_interior
+        );
 
         let hausdorff = result.hausdorff_rel();
         prop_assert!(hausdorff < 5e-3, "hausdorff_rel {hausdorff:e}");
@@ -158,10 +183,18 @@ fn random_smooth_curves_give_valid_meshes() {
         seen.len(),
         seen.iter().map(|s| s.elements).min().unwrap_or(0),
         seen.iter().map(|s| s.elements).max().unwrap_or(0),
-        seen.iter().map(|s| s.min_interior).fold(f64::INFINITY, f64::min),
-        seen.iter().map(|s| s.max_interior).fold(f64::NEG_INFINITY, f64::max),
-        seen.iter().map(|s| s.min_exterior).fold(f64::INFINITY, f64::min),
-        seen.iter().map(|s| s.max_exterior).fold(f64::NEG_INFINITY, f64::max),
+        seen.iter()
+            .map(|s| s.min_interior)
+            .fold(f64::INFINITY, f64::min),
+        seen.iter()
+            .map(|s| s.max_interior)
+            .fold(f64::NEG_INFINITY, f64::max),
+        seen.iter()
+            .map(|s| s.min_exterior)
+            .fold(f64::INFINITY, f64::min),
+        seen.iter()
+            .map(|s| s.max_exterior)
+            .fold(f64::NEG_INFINITY, f64::max),
     );
     let misses: Vec<String> = seen
         .iter()

@@ -39,10 +39,17 @@ fn read_text(path: &Path) -> Result<String> {
 }
 
 fn read_bytes(path: &Path) -> Result<Vec<u8>> {
-    std::fs::read(path).map_err(|source| Error::Io {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
         path: path.to_owned(),
         source,
-    })
+    })?;
+    if bytes.iter().all(u8::is_ascii_whitespace) {
+        return Err(Error::InvalidInput {
+            path: path.to_owned(),
+            message: "the file is empty".into(),
+        });
+    }
+    Ok(bytes)
 }
 
 /// Reads the closed outlines of a 2D input: `.svg`, or `.geojson` / `.json`.
@@ -70,8 +77,14 @@ pub fn read_contours(path: &Path) -> Result<Vec<Contour>> {
 /// The surface is not validated here; see [`Surface::validate`].
 pub fn read_surface(path: &Path) -> Result<Surface> {
     let surface = match extension(path).as_str() {
-        "obj" => obj::read(path)?,
-        "gltf" | "glb" => gltf::read(path)?,
+        "obj" => {
+            read_bytes(path)?;
+            obj::read(path)?
+        }
+        "gltf" | "glb" => {
+            read_bytes(path)?;
+            gltf::read(path)?
+        }
         "stl" => stl::read(path, &read_bytes(path)?)?,
         "off" => off::read(path, &read_text(path)?)?,
         other => {
