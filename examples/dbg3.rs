@@ -12,7 +12,10 @@ use glam::DVec2;
 
 fn main() {
     let which = std::env::args().nth(1).unwrap_or("ellipse".into());
-    let level: u8 = std::env::args().nth(2).map(|s| s.parse().unwrap()).unwrap_or(10);
+    let level: u8 = std::env::args()
+        .nth(2)
+        .map(|s| s.parse().unwrap())
+        .unwrap_or(10);
     let extra = std::env::args().nth(3).map(|s| s == "1").unwrap_or(true);
     let options = Options {
         region: RegionSelection::Both,
@@ -34,7 +37,12 @@ fn main() {
     let curve = tri::curve_from_contours(&contours, &options).unwrap();
     let corners: std::collections::HashSet<(u64, u64)> = (0..curve.points.len() as u32)
         .filter(|&i| curve.is_corner(i))
-        .map(|i| (curve.points[i as usize].x.to_bits(), curve.points[i as usize].y.to_bits()))
+        .map(|i| {
+            (
+                curve.points[i as usize].x.to_bits(),
+                curve.points[i as usize].y.to_bits(),
+            )
+        })
         .collect();
     let mut p = tri::pipeline(curve, &options).unwrap();
     let mesh = mesher::run_with_repair::<3>(&mut p, mesher::REPAIR_ROUNDS_2D);
@@ -62,7 +70,11 @@ fn main() {
     }
     let kind = |v: u32| {
         let p = mesh.vertices[v as usize];
-        let corner = if corners.contains(&(p.x.to_bits(), p.y.to_bits())) { "*" } else { "" };
+        let corner = if corners.contains(&(p.x.to_bits(), p.y.to_bits())) {
+            "*"
+        } else {
+            ""
+        };
         format!("{}{corner}", kinds.get(&v).map_or("?", |s| s.as_str()))
     };
     let mesh = &mesh;
@@ -75,15 +87,27 @@ fn main() {
         let (key, cell) = index.leaf_at([units.x, units.y, 0], 10).unwrap();
         let m = world.get::<CellMinimizers>(cell).unwrap().primary;
         let v = world.get::<VertexId>(m).unwrap().0;
-        println!("cell at {p:?}: level {} size {:.3} minimizer {:?}", key.level, domain.cell_size(key), mesh.vertices[v as usize].truncate());
+        println!(
+            "cell at {p:?}: level {} size {:.3} minimizer {:?}",
+            key.level,
+            domain.cell_size(key),
+            mesh.vertices[v as usize].truncate()
+        );
         describe_cell(world, v);
         for (t, r) in mesh.elements.iter().zip(&mesh.regions) {
             if t.contains(&v) {
-                println!("     tri {:?} {:?}", r, t.map(|w| (kinds.get(&w).cloned().unwrap_or_default(), mesh.vertices[w as usize].truncate())));
+                println!(
+                    "     tri {:?} {:?}",
+                    r,
+                    t.map(|w| (
+                        kinds.get(&w).cloned().unwrap_or_default(),
+                        mesh.vertices[w as usize].truncate()
+                    ))
+                );
             }
         }
     }
-    let topology = systems::quality::Topology::new(&mesh);
+    let topology = systems::quality::Topology::new(mesh);
     let mut hist = std::collections::BTreeMap::new();
     for (t, (tri, region)) in mesh.elements.iter().zip(&mesh.regions).enumerate() {
         let [a, b, c] = tri.map(|v| mesh.vertices[v as usize]);
@@ -105,14 +129,48 @@ fn main() {
                 for &v in tri {
                     describe_cell(world, v);
                 }
-                println!("     triangle {:?}", tri.map(|v| (v, mesh.vertices[v as usize].truncate())));
+                println!(
+                    "     triangle {:?}",
+                    tri.map(|v| (v, mesh.vertices[v as usize].truncate()))
+                );
             }
-            let mut kk: Vec<String> = tri.iter().map(|&v| kind(v).chars().next().unwrap().to_string()).collect();
+            let mut kk: Vec<String> = tri
+                .iter()
+                .map(|&v| kind(v).chars().next().unwrap().to_string())
+                .collect();
             kk.sort();
             *hist.entry(kk.join("")).or_insert(0) += 1;
         }
     }
     println!("{hist:?}");
+    if std::env::var("PINCH").is_ok() {
+        // Vertices with a number of region-boundary edges other than 0 or 2.
+        let mut count = std::collections::HashMap::new();
+        for region in [Region::Interior, Region::Exterior] {
+            for e in check::boundary_edges(mesh, region) {
+                for v in e {
+                    *count.entry((v, region)).or_insert(0) += 1;
+                }
+            }
+        }
+        for ((v, region), c) in count {
+            if c != 2 {
+                println!(
+                    "pinch: vertex {v} {} has {c} {region:?} boundary edges at {:?}",
+                    kind(v),
+                    mesh.vertices[v as usize]
+                );
+                for (t, r) in mesh.elements.iter().zip(&mesh.regions) {
+                    if t.contains(&v) {
+                        println!(
+                            "     tri {r:?} {:?}",
+                            t.map(|w| (kind(w), mesh.vertices[w as usize].truncate()))
+                        );
+                    }
+                }
+            }
+        }
+    }
     if std::env::var("HAUS").is_ok() {
         // Curve points farthest from the mesh boundary (the one-sided Hausdorff from the input).
         let edges: Vec<[DVec2; 2]> = check::boundary_segments(mesh, Region::Interior);
@@ -144,14 +202,21 @@ fn main() {
 #[allow(dead_code)]
 pub fn describe_cell(world: &mut bevy_ecs::world::World, v: u32) {
     let mut q = world.query::<(&VertexId, &Minimizer)>();
-    let Some(cell) = q.iter(world).find(|(id, _)| id.0 == v).map(|(_, m)| m.cell) else { return };
+    let Some(cell) = q.iter(world).find(|(id, _)| id.0 == v).map(|(_, m)| m.cell) else {
+        return;
+    };
     let key = world.get::<Cell>(cell).unwrap().key;
     let piece = world.get::<BoundaryPiece>(cell).unwrap().primitives.clone();
     let grid = systems::GridView::new(world);
     let samples = systems::minimize::polygon_samples(&grid, key);
     println!("   cell level {} polygon:", key.level);
     for s in &samples {
-        println!("     {:?} {:?} -> vertex {}", s.sign, s.position.truncate(), s.vertex);
+        println!(
+            "     {:?} {:?} -> vertex {}",
+            s.sign,
+            s.position.truncate(),
+            s.vertex
+        );
     }
     let curve = world.resource::<resources::CurveInput>().0.clone();
     for s in piece {

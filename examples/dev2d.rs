@@ -17,18 +17,26 @@ fn main() {
         max_level: level,
         quality: std::env::var("NOQ").is_err(),
         extra_minimizers: std::env::var("NOX").is_err(),
-        threads: std::env::var("THREADS").map(|t| t.parse().unwrap()).unwrap_or(0),
+        threads: std::env::var("THREADS")
+            .map(|t| t.parse().unwrap())
+            .unwrap_or(0),
         ..Default::default()
     };
     if let Some(t) = args.get(2) {
         options.tolerance = t.parse().unwrap();
     }
-    let repeat: usize = std::env::var("REPEAT").map(|t| t.parse().unwrap()).unwrap_or(1);
+    let repeat: usize = std::env::var("REPEAT")
+        .map(|t| t.parse().unwrap())
+        .unwrap_or(1);
     let cases: Vec<(String, Vec<Contour>)> = if args.len() > 3 {
         args[3..]
             .iter()
             .map(|p| {
-                let name = std::path::Path::new(p).file_name().unwrap().to_string_lossy().into_owned();
+                let name = std::path::Path::new(p)
+                    .file_name()
+                    .unwrap()
+                    .to_string_lossy()
+                    .into_owned();
                 (name, io::read_contours(std::path::Path::new(p)).unwrap())
             })
             .collect()
@@ -46,6 +54,7 @@ fn main() {
     for (name, contours) in cases {
         let mut best: Option<(f64, Vec<StageTiming>, f64)> = None;
         let mut last = None;
+        let mut rounds = 0;
         for _ in 0..repeat {
             let start = std::time::Instant::now();
             let curve = match tri::curve_from_contours(&contours, &options) {
@@ -56,14 +65,18 @@ fn main() {
                 }
             };
             let curve_seconds = start.elapsed().as_secs_f64();
-            let r = tri::mesh_curve(curve, &options).unwrap();
+            let mut pipeline = tri::pipeline(curve, &options).unwrap();
+            let r = mesher::run::<3>(&mut pipeline, &options);
+            rounds = pipeline.timings().len() / Stage::ALL.len();
             let total = start.elapsed().as_secs_f64();
             if best.as_ref().is_none_or(|b| total < b.0) {
                 best = Some((total, r.stages.clone(), curve_seconds));
             }
             last = Some(r);
         }
-        let (Some(r), Some((total, stages, curve_seconds))) = (last, best) else { continue };
+        let (Some(r), Some((total, stages, curve_seconds))) = (last, best) else {
+            continue;
+        };
         let c = r.check();
         let outside = c.angles.below_target + c.angles.above_target;
         println!(
@@ -89,7 +102,7 @@ fn main() {
             .collect();
         let pipeline: f64 = stages.iter().map(|s| s.seconds).sum();
         println!(
-            "    ms: curve {:.1} | {} | stages {:.1} total {:.1} ({:.2} M tris/s over stages)",
+            "    ms: curve {:.1} | {} | stages {:.1} total {:.1} ({:.2} M tris/s over stages, {rounds} rounds)",
             curve_seconds * 1e3,
             stage_ms.join(", "),
             pipeline * 1e3,

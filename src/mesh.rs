@@ -6,7 +6,9 @@
 use glam::DVec3;
 
 /// Which side of the input boundary an element lies on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[repr(u8)]
 pub enum Region {
     /// Enclosed by the input curve or surface. Tag 1 in output files.

@@ -121,7 +121,11 @@ impl Pipeline {
 
     /// Puts `systems` into `stage`, removing what the stage had. This is how a caller swaps in
     /// their own implementation of a stage.
-    pub fn set_stage<M>(&mut self, stage: Stage, systems: impl IntoScheduleConfigs<ScheduleSystem, M>) {
+    pub fn set_stage<M>(
+        &mut self,
+        stage: Stage,
+        systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
+    ) {
         // Removing from a set that has no systems yet is not an error worth reporting.
         let _ = self.schedule.remove_systems_in_set(
             stage,

@@ -52,7 +52,11 @@ impl<const N: usize> MeshResult<N> {
         };
         region_boundary(&self.mesh, region)
             .into_iter()
-            .map(|f| f.iter().map(|&v| self.mesh.vertices[v as usize]).collect::<Vec<_>>())
+            .map(|f| {
+                f.iter()
+                    .map(|&v| self.mesh.vertices[v as usize])
+                    .collect::<Vec<_>>()
+            })
             .filter(|f: &Vec<DVec3>| !f.iter().all(|&p| on_box(p)))
             .collect()
     }

@@ -8,7 +8,9 @@ use crate::geometry::contour::Contour;
 
 /// A closed curve through `samples` points of a parametric function on [0, 2π), counter-clockwise.
 pub fn parametric(samples: usize, f: impl Fn(f64) -> DVec2) -> Contour {
-    let points: Vec<DVec2> = (0..samples).map(|i| f(i as f64 / samples as f64 * TAU)).collect();
+    let points: Vec<DVec2> = (0..samples)
+        .map(|i| f(i as f64 / samples as f64 * TAU))
+        .collect();
     Contour::polygon(&points)
 }
 
@@ -74,7 +76,10 @@ pub fn s_band(w: f64) -> Contour {
 /// Two unit circles whose gap is `gap` (relative to the radius).
 pub fn two_circles(gap: f64) -> Vec<Contour> {
     let d = 1.0 + gap * 0.5;
-    vec![circle(DVec2::new(-d, 0.0), 1.0), circle(DVec2::new(d, 0.0), 1.0)]
+    vec![
+        circle(DVec2::new(-d, 0.0), 1.0),
+        circle(DVec2::new(d, 0.0), 1.0),
+    ]
 }
 
 /// A disc with a hole that holds an island with its own hole: four nested circles.

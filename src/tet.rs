@@ -10,7 +10,9 @@ use crate::geometry::surface::Surface;
 use crate::options::Options;
 use crate::pipeline::{Pipeline, Stage};
 use crate::report::MeshResult;
-use crate::resources::{CellIndex, Domain, InputBoundary, RefineRequests, Settings, SolidInput, VertexCount};
+use crate::resources::{
+    CellIndex, Domain, InputBoundary, RefineRequests, Settings, SolidInput, VertexCount,
+};
 use crate::systems::octree::{connect, minimize, quality, refine};
 use crate::systems::{adjust, balance};
 

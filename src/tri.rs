@@ -10,23 +10,31 @@ use crate::geometry::curve::{Curve, Sampling, sample_contours};
 use crate::options::Options;
 use crate::pipeline::{Pipeline, Stage};
 use crate::report::MeshResult;
-use crate::resources::{CellIndex, CurveInput, Domain, InputBoundary, RefineRequests, Settings, VertexCount};
+use crate::resources::{
+    CellIndex, CurveInput, Domain, InputBoundary, RefineRequests, Settings, VertexCount,
+};
 use crate::systems::{adjust, balance, connect, extra_minimizer, minimize, quality, refine};
 
 /// Samples contours into a [`Curve`] (paper §3.1: turn <= 10° between neighbouring chords,
 /// chord error below `options.tolerance` times the bounding-box diagonal) and validates it.
 pub fn curve_from_contours(contours: &[Contour], options: &Options) -> Result<Curve> {
     options.validate()?;
-    if contours.iter().any(|c| c.segments.iter().any(|s| !s.is_finite())) {
-        return Err(Error::Geometry("a coordinate is not a finite number".into()));
+    if contours
+        .iter()
+        .any(|c| c.segments.iter().any(|s| !s.is_finite()))
+    {
+        return Err(Error::Geometry(
+            "a coordinate is not a finite number".into(),
+        ));
     }
     let (lo, hi) = contours
         .iter()
         .flat_map(|c| &c.segments)
         .flat_map(|s| [s.start(), s.end()])
-        .fold((glam::DVec2::INFINITY, glam::DVec2::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p), hi.max(p))
-        });
+        .fold(
+            (glam::DVec2::INFINITY, glam::DVec2::NEG_INFINITY),
+            |(lo, hi), p| (lo.min(p), hi.max(p)),
+        );
     if !lo.is_finite() {
         return Err(Error::Geometry("the input has no outline".into()));
     }
@@ -63,7 +71,10 @@ pub fn pipeline(curve: Curve, options: &Options) -> Result<Pipeline> {
     pipeline.set_stage(Stage::Balance, balance::balance_tree);
     pipeline.set_stage(Stage::Adjust, adjust::adjust_grid_points);
     pipeline.set_stage(Stage::Minimize, minimize::minimize_quadtree);
-    pipeline.set_stage(Stage::ExtraMinimizer, extra_minimizer::extra_minimizers_quadtree);
+    pipeline.set_stage(
+        Stage::ExtraMinimizer,
+        extra_minimizer::extra_minimizers_quadtree,
+    );
     pipeline.set_stage(Stage::Connect, connect::connect_quadtree);
     if options.quality {
         pipeline.set_stage(Stage::Quality, quality::quality_quadtree);

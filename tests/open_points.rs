@@ -27,7 +27,11 @@ fn edges_with_both_ends_snapped_follow_the_curve() {
     let check = result.check();
     check.assert_valid();
     let hole_area = 0.375 * 0.375;
-    assert!((check.measure_interior - (4.0 - hole_area)).abs() < 1e-9, "{}", check.measure_interior);
+    assert!(
+        (check.measure_interior - (4.0 - hole_area)).abs() < 1e-9,
+        "{}",
+        check.measure_interior
+    );
     assert!((check.measure_exterior - (9.0 - 4.0 + hole_area)).abs() < 1e-9);
     // And the boundary is the polygon itself: Hausdorff error zero up to rounding.
     assert!(result.hausdorff_rel() < 1e-9, "{}", result.hausdorff_rel());
@@ -66,7 +70,10 @@ fn extra_minimizer_never_inverts() {
         .any(|&(a, b)| orient2(cell[a].position, cell[b].position, center) <= 0.0)
         || orient2(cell[1].position, center, m) <= 0.0
         || orient2(cell[2].position, m, center) <= 0.0;
-    assert!(literal_inverted, "the literal rule should invert a gap triangle here");
+    assert!(
+        literal_inverted,
+        "the literal rule should invert a gap triangle here"
+    );
     if let Some((extra, mask)) = choose_extra(&cell, m, center, 1.0) {
         let n = cell.len();
         for k in 0..n {
@@ -74,7 +81,10 @@ fn extra_minimizer_never_inverts() {
             let sign_change = !a.sign.is_zero() && !b.sign.is_zero() && a.sign != b.sign;
             let apex = if mask >> k & 1 == 1 { extra } else { m };
             if !sign_change {
-                assert!(orient2(a.position, b.position, apex) > 0.0, "fan triangle {k}");
+                assert!(
+                    orient2(a.position, b.position, apex) > 0.0,
+                    "fan triangle {k}"
+                );
             }
             let prev = mask >> ((k + n - 1) % n) & 1 == 1;
             let this = mask >> k & 1 == 1;
@@ -102,7 +112,10 @@ fn regions_meet_exactly_on_the_curve() {
     let inner = dcmesh::tri::mesh_contours(&contours, &Options::default()).unwrap();
     both.check().assert_valid();
     inner.check().assert_valid();
-    assert_eq!(both.mesh.region(Region::Interior).elements.len(), inner.mesh.elements.len());
+    assert_eq!(
+        both.mesh.region(Region::Interior).elements.len(),
+        inner.mesh.elements.len()
+    );
     let check = both.check();
     assert!(check.interface_faces > 0);
     assert_eq!(check.unmatched_boundary, 0);

@@ -7,7 +7,11 @@ use clap::{Args, Parser, Subcommand};
 use dcmesh::{Error, MeshResult, Options, RegionSelection};
 
 #[derive(Parser)]
-#[command(name = "dcmesh", version, about = "Adaptive triangle and tetrahedral meshes with guaranteed angles (octree dual contouring)")]
+#[command(
+    name = "dcmesh",
+    version,
+    about = "Adaptive triangle and tetrahedral meshes with guaranteed angles (octree dual contouring)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -60,7 +64,11 @@ struct Common {
 
 impl Common {
     fn options(&self, dimension: usize) -> Options {
-        let mut options = if dimension == 2 { Options::default() } else { Options::default_3d() };
+        let mut options = if dimension == 2 {
+            Options::default()
+        } else {
+            Options::default_3d()
+        };
         options.region = self.region;
         if let Some(level) = self.max_level {
             options.max_level = level;
@@ -128,7 +136,10 @@ fn finish<const N: usize>(
         return Err(format!(
             "{}: the {} region has no elements",
             args.input.display(),
-            serde_json::to_value(options.region).unwrap().as_str().unwrap_or("selected")
+            serde_json::to_value(options.region)
+                .unwrap()
+                .as_str()
+                .unwrap_or("selected")
         ));
     }
     let report = result.report();
@@ -145,7 +156,11 @@ fn finish<const N: usize>(
     }
     if !args.quiet {
         let range = |lo: Option<f64>, hi: Option<f64>| {
-            format!("[{:.2}°, {:.2}°]", lo.unwrap_or(f64::NAN), hi.unwrap_or(f64::NAN))
+            format!(
+                "[{:.2}°, {:.2}°]",
+                lo.unwrap_or(f64::NAN),
+                hi.unwrap_or(f64::NAN)
+            )
         };
         println!(
             "{}: {} {} ({} inside, {} outside), {} vertices, angles {} (target [{}°, {}°]), hausdorff {:.2e} of the diagonal, {:.3} s",
@@ -165,7 +180,6 @@ fn finish<const N: usize>(
     Ok(())
 }
 
-
 fn write_report(
     path: &Path,
     args: &Common,
@@ -176,11 +190,13 @@ fn write_report(
     if let Some(map) = value.as_object_mut() {
         map.insert("input".into(), args.input.display().to_string().into());
         map.insert("output".into(), args.output.display().to_string().into());
-        map.insert("options".into(), serde_json::to_value(options).expect("options serialize"));
+        map.insert(
+            "options".into(),
+            serde_json::to_value(options).expect("options serialize"),
+        );
     }
     dcmesh::io::write_atomic(path, |w| {
         serde_json::to_writer_pretty(&mut *w, &value)?;
         writeln!(w)
     })
 }
-

@@ -173,7 +173,10 @@ mod tests {
     fn corners_are_shared_between_neighbours() {
         let a = CellKey::ROOT.children(2).next().unwrap();
         let b = a.neighbor([1, 0, 0]).unwrap();
-        let shared = a.corners(2).filter(|k| b.corners(2).any(|j| j == *k)).count();
+        let shared = a
+            .corners(2)
+            .filter(|k| b.corners(2).any(|j| j == *k))
+            .count();
         assert_eq!(shared, 2);
         assert!(a.neighbor([-1, 0, 0]).is_none());
     }

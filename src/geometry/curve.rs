@@ -25,7 +25,15 @@ pub fn sample_contours(contours: &[Contour], sampling: Sampling) -> Vec<Vec<DVec
             for segment in &contour.segments {
                 points.push(segment.start());
                 if !matches!(segment, Segment::Line(..)) {
-                    subdivide(segment, 0.0, 1.0, max_turn, sampling.chord_error, 0, &mut points);
+                    subdivide(
+                        segment,
+                        0.0,
+                        1.0,
+                        max_turn,
+                        sampling.chord_error,
+                        0,
+                        &mut points,
+                    );
                 }
             }
             points
@@ -135,9 +143,14 @@ impl Curve {
             return Err("the input has no outline".into());
         }
         if let Some(p) = all.iter().find(|p| !p.is_finite()) {
-            return Err(format!("a coordinate is not a finite number ({}, {})", p.x, p.y));
+            return Err(format!(
+                "a coordinate is not a finite number ({}, {})",
+                p.x, p.y
+            ));
         }
-        let (min, max) = all.iter().fold((all[0], all[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+        let (min, max) = all
+            .iter()
+            .fold((all[0], all[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
         let diagonal = (max - min).length();
         if diagonal <= 0.0 {
             return Err("the outline has zero extent".into());
@@ -213,13 +226,21 @@ impl Curve {
     /// The segment after `s` along its loop.
     pub fn next_segment(&self, s: u32) -> u32 {
         let l = self.segment_loop[s as usize] as usize;
-        if s + 1 == self.loop_starts[l + 1] { self.loop_starts[l] } else { s + 1 }
+        if s + 1 == self.loop_starts[l + 1] {
+            self.loop_starts[l]
+        } else {
+            s + 1
+        }
     }
 
     /// The segment before `s` along its loop.
     pub fn previous_segment(&self, s: u32) -> u32 {
         let l = self.segment_loop[s as usize] as usize;
-        if s == self.loop_starts[l] { self.loop_starts[l + 1] - 1 } else { s - 1 }
+        if s == self.loop_starts[l] {
+            self.loop_starts[l + 1] - 1
+        } else {
+            s - 1
+        }
     }
 
     /// Moves from `from` (a point of segment `s`) along the curve by the arc length `distance`
@@ -237,14 +258,25 @@ impl Curve {
             let end = self.points[end_index as usize];
             let room = (end - at).length();
             if left <= room {
-                return (s, if room > 0.0 { at + (end - at) * (left / room) } else { at });
+                return (
+                    s,
+                    if room > 0.0 {
+                        at + (end - at) * (left / room)
+                    } else {
+                        at
+                    },
+                );
             }
             if self.is_corner(end_index) {
                 return (s, end);
             }
             left -= room;
             at = end;
-            s = if forward { self.next_segment(s) } else { self.previous_segment(s) };
+            s = if forward {
+                self.next_segment(s)
+            } else {
+                self.previous_segment(s)
+            };
         }
         (s, at)
     }
@@ -299,7 +331,25 @@ impl Curve {
         let (a, b) = self.segment(s);
         let n = DVec2::new(b.y - a.y, a.x - b.x).normalize_or_zero();
         let probe = (b - a).length().max(self.diagonal() * 1e-9) * 1e-3;
-        if self.is_inside(at + n * probe) { -n } else { n }
+        if self.is_inside(at + n * probe) {
+            -n
+        } else {
+            n
+        }
+    }
+
+    /// The segments that meet the closed box [lo, hi], sorted, into `out` (cleared first).
+    pub fn segments_in_box(&self, lo: DVec2, hi: DVec2, out: &mut Vec<u32>) {
+        out.clear();
+        let (a, b) = (self.grid.index(lo), self.grid.index(hi));
+        for y in a[1]..=b[1] {
+            for x in a[0]..=b[0] {
+                out.extend_from_slice(&self.grid.cells[y * self.grid.dims[0] + x]);
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out.retain(|&s| self.segment_meets_box(s, lo, hi));
     }
 
     /// True when segment `s` meets the closed box [lo, hi].
@@ -468,10 +518,7 @@ impl SegmentGrid {
     /// Ring search outwards until the best hit is closer than the unexplored rings.
     fn closest(&self, p: DVec2, curve: &Curve) -> CurveHit {
         let [cx, cy] = self.index(p);
-        let outside = ((p - self.origin) / self.cell)
-            .abs()
-            .max_element()
-            .max(0.0);
+        let outside = ((p - self.origin) / self.cell).abs().max_element().max(0.0);
         let mut best: Option<CurveHit> = None;
         let max_ring = self.dims[0].max(self.dims[1]) + outside as usize + 1;
         for ring in 0..=max_ring {
@@ -567,7 +614,11 @@ pub fn segments_intersect(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> bool {
         return true;
     }
     let on = |p: DVec2, q: DVec2, r: DVec2, o: f64| {
-        o == 0.0 && r.x >= p.x.min(q.x) && r.x <= p.x.max(q.x) && r.y >= p.y.min(q.y) && r.y <= p.y.max(q.y)
+        o == 0.0
+            && r.x >= p.x.min(q.x)
+            && r.x <= p.x.max(q.x)
+            && r.y >= p.y.min(q.y)
+            && r.y <= p.y.max(q.y)
     };
     on(a, b, c, o1) || on(a, b, d, o2) || on(c, d, a, o3) || on(c, d, b, o4)
 }
@@ -674,7 +725,11 @@ mod tests {
 
     #[test]
     fn inside_follows_even_odd() {
-        let curve = Curve::new(vec![square(4.0, DVec2::ZERO), square(2.0, DVec2::ONE)], FINE).unwrap();
+        let curve = Curve::new(
+            vec![square(4.0, DVec2::ZERO), square(2.0, DVec2::ONE)],
+            FINE,
+        )
+        .unwrap();
         assert!(curve.is_inside(DVec2::new(0.5, 0.5)));
         assert!(!curve.is_inside(DVec2::new(2.0, 2.0)));
         assert!(!curve.is_inside(DVec2::new(5.0, 2.0)));
@@ -707,7 +762,11 @@ mod tests {
             DVec2::new(1.0, -1.0),
             DVec2::new(0.0, 2.0),
         ];
-        assert!(Curve::new(vec![bow], FINE).unwrap_err().contains("intersects itself"));
+        assert!(
+            Curve::new(vec![bow], FINE)
+                .unwrap_err()
+                .contains("intersects itself")
+        );
         let nan = vec![DVec2::ZERO, DVec2::X, DVec2::new(f64::NAN, 1.0)];
         assert!(Curve::new(vec![nan], FINE).unwrap_err().contains("finite"));
         let overlapping = vec![square(2.0, DVec2::ZERO), square(2.0, DVec2::ONE)];
@@ -732,7 +791,10 @@ mod tests {
         };
         let loops = sample_contours(&[contour], sampling);
         let pts = &loops[0];
-        assert!(pts.len() > 18, "a half-turn at 10 degrees needs >= 18 chords");
+        assert!(
+            pts.len() > 18,
+            "a half-turn at 10 degrees needs >= 18 chords"
+        );
         for w in pts.windows(3).take(pts.len() - 3) {
             let turn = (w[1] - w[0]).angle_to(w[2] - w[1]).abs().to_degrees();
             assert!(turn <= 10.5, "turn {turn}");
@@ -751,6 +813,25 @@ mod tests {
         let samples = curve.spacing.iter().filter(|s| s.is_finite()).count();
         // 10 degrees of turn per chord at most, and the chord error of 1e-3 allows ~10 degrees too.
         assert!((36..=80).contains(&samples), "{samples} samples");
+    }
+
+    #[test]
+    fn segments_in_a_box() {
+        let curve = Curve::new(
+            vec![square(4.0, DVec2::ZERO), square(1.0, DVec2::splat(1.5))],
+            FINE,
+        )
+        .unwrap();
+        let mut out = Vec::new();
+        curve.segments_in_box(DVec2::new(-1.0, -1.0), DVec2::new(0.5, 0.5), &mut out);
+        assert_eq!(out, vec![0, 3]);
+        curve.segments_in_box(DVec2::new(1.0, 1.0), DVec2::new(3.0, 3.0), &mut out);
+        assert_eq!(out, vec![4, 5, 6, 7]);
+        curve.segments_in_box(DVec2::new(10.0, 10.0), DVec2::new(11.0, 11.0), &mut out);
+        assert!(out.is_empty());
+        let all: Vec<u32> = (0..8).collect();
+        curve.segments_in_box(DVec2::splat(-5.0), DVec2::splat(9.0), &mut out);
+        assert_eq!(out, all);
     }
 
     #[test]
@@ -779,7 +860,9 @@ mod tests {
         let chord = (curve.points[1] - curve.points[0]).length();
         let (s, p) = curve.walk(0, curve.points[0], chord * 2.5);
         assert_eq!(s, 2);
-        assert!((p - (curve.points[2] + (curve.points[3] - curve.points[2]) * 0.5)).length() < 1e-12);
+        assert!(
+            (p - (curve.points[2] + (curve.points[3] - curve.points[2]) * 0.5)).length() < 1e-12
+        );
         let (s, _) = curve.walk(0, curve.points[0], -chord * 0.5);
         assert_eq!(s, 63);
     }

@@ -558,8 +558,8 @@ impl Surface {
                 probe[*c as usize].get_or_insert(self.vertices[tri[0] as usize]);
             }
             let mut winding = vec![vec![0.0f64; count as usize]; count as usize];
-            for t in 0..n {
-                let c = component[t] as usize;
+            for (t, &c) in component.iter().enumerate() {
+                let c = c as usize;
                 let [a, b, d] = outward(t).map(|v| self.vertices[v as usize]);
                 for (other, p) in probe.iter().enumerate() {
                     if other != c

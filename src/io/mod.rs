@@ -60,7 +60,9 @@ pub fn read_contours(path: &Path) -> Result<Vec<Contour>> {
         other => {
             return Err(Error::Parse {
                 path: path.to_owned(),
-                message: format!("unknown 2D input format '.{other}' (expected .svg, .geojson or .json)"),
+                message: format!(
+                    "unknown 2D input format '.{other}' (expected .svg, .geojson or .json)"
+                ),
             });
         }
     };
@@ -121,7 +123,10 @@ pub fn write_mesh<const N: usize>(path: &Path, mesh: &Mesh<N>) -> Result<()> {
 
 /// True when [`write_mesh`] knows the extension of `path`.
 pub fn is_mesh_format(path: &Path) -> bool {
-    matches!(extension(path).as_str(), "vtu" | "msh" | "mesh" | "obj" | "ply")
+    matches!(
+        extension(path).as_str(),
+        "vtu" | "msh" | "mesh" | "obj" | "ply"
+    )
 }
 
 /// Writes through `write` into a temporary file beside `path`, then renames it over `path`,

@@ -5,52 +5,164 @@
 //! d <= g/4 snaps the point onto the boundary (sign 0); g/4 < d < g/2 pushes it away along the
 //! normal to d = g/2. Every point off the boundary then keeps at least g/2 from it. Points on
 //! the root box never move (the box margin keeps them far from the boundary anyway).
+//!
+//! Besides the grid-point entities and the [`GridIndex`], the stage leaves a [`GridTable`]: the
+//! same points as flat arrays indexed by vertex number, which the later 2D stages read in their
+//! inner loops instead of looking entities up.
 
+use bevy_ecs::change_detection::Tick;
 use bevy_ecs::prelude::*;
 use rayon::prelude::*;
+use rustc_hash::FxHashMap;
 
-use crate::components::{BoundaryPiece, Cell, GridKey, GridPoint, GridSize, Position, Sign, VertexId};
+use crate::components::{
+    BoundaryPiece, Cell, GridKey, GridPoint, GridSize, Position, Sign, VertexId,
+};
 use crate::resources::{Domain, GridIndex, InputBoundary, VertexCount};
 
-/// The grid points of the current leaves with their grid size g, and for those next to a
-/// boundary cell, the primitives of the cells around them.
-fn collect_grid_points(world: &mut World) -> Vec<(GridKey, f64, Vec<u32>)> {
+use super::GridSample;
+
+/// Every grid point as plain data in a flat array, with a key -> slot map. The adjust stage
+/// puts point v in slot v; [`GridTable::refresh`] rebuilds the table from the entities when the
+/// grid changed without it (another adjust system was swapped in).
+#[derive(Resource, Default, Debug)]
+pub struct GridTable {
+    /// Slot of each grid point key.
+    pub index: FxHashMap<GridKey, u32>,
+    /// The grid points.
+    pub samples: Vec<GridSample>,
+    /// Bumped at every (re)build, so that caches built over one grid can tell.
+    pub generation: u64,
+    /// Change tick of the [`GridIndex`] this table matches.
+    source: Option<Tick>,
+}
+
+impl GridTable {
+    /// The grid point with this key.
+    #[inline]
+    pub fn get(&self, key: GridKey) -> Option<&GridSample> {
+        self.index.get(&key).map(|&v| &self.samples[v as usize])
+    }
+
+    /// Slot (index into `samples`) of the grid point with this key.
+    #[inline]
+    pub fn slot(&self, key: GridKey) -> Option<u32> {
+        self.index.get(&key).copied()
+    }
+
+    /// True when a grid point with this key exists.
+    #[inline]
+    pub fn contains(&self, key: GridKey) -> bool {
+        self.index.contains_key(&key)
+    }
+
+    /// Makes sure the world's table matches its [`GridIndex`], rebuilding it from the grid-point
+    /// entities if not (or if it is missing).
+    pub fn refresh(world: &mut World) {
+        let source = world
+            .get_resource_change_ticks::<GridIndex>()
+            .map(|t| t.changed);
+        let fresh = world
+            .get_resource::<GridTable>()
+            .is_some_and(|t| t.source == source && source.is_some());
+        if fresh {
+            return;
+        }
+        let generation = world
+            .get_resource::<GridTable>()
+            .map_or(0, |t| t.generation)
+            + 1;
+        let mut query = world.query::<(&GridPoint, &Position, &Sign, &VertexId)>();
+        let mut samples: Vec<GridSample> = query
+            .iter(world)
+            .map(|(g, p, s, v)| GridSample {
+                key: g.key,
+                position: p.0,
+                sign: *s,
+                vertex: v.0,
+            })
+            .collect();
+        samples.sort_unstable_by_key(|s| s.vertex);
+        let index = samples
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (s.key, i as u32))
+            .collect();
+        world.insert_resource(GridTable {
+            index,
+            samples,
+            generation,
+            source,
+        });
+    }
+}
+
+/// One grid point to create: its key, grid size g, and the range of its candidate boundary
+/// primitives in the shared list.
+struct NewPoint {
+    key: GridKey,
+    grid: f64,
+    primitives: std::ops::Range<usize>,
+}
+
+/// The grid points of the current leaves with their grid size g, and for those on a boundary
+/// cell, the primitives of the boundary cells around them (as ranges into the returned list).
+fn collect_grid_points(world: &mut World) -> (Vec<NewPoint>, Vec<u32>) {
     let domain = *world.resource::<Domain>();
     let mut query = world.query::<(&Cell, &BoundaryPiece)>();
     let cells: Vec<(&Cell, &BoundaryPiece)> = query.iter(world).collect();
-    let mut corners: Vec<(GridKey, f64, u32)> = cells
-        .par_iter()
-        .flat_map_iter(|(cell, piece)| {
+    let per_cell = 1usize << domain.dim;
+    // Corners of every cell, with the cell's size.
+    let mut corners: Vec<(GridKey, f64)> = vec![(GridKey(0), 0.0); cells.len() * per_cell];
+    corners
+        .par_chunks_mut(per_cell)
+        .zip(&cells)
+        .for_each(|(out, (cell, _))| {
             let size = domain.cell_size(cell.key);
-            let primitives = piece.primitives.clone();
-            cell.key.corners(domain.dim).flat_map(move |k| {
-                let mut entries: Vec<(GridKey, f64, u32)> =
-                    primitives.iter().map(|&p| (k, size, p)).collect();
-                if entries.is_empty() {
-                    entries.push((k, size, u32::MAX));
-                }
-                entries
-            })
+            for (slot, k) in out.iter_mut().zip(cell.key.corners(domain.dim)) {
+                *slot = (k, size);
+            }
+        });
+    corners.par_sort_unstable_by_key(|c| c.0);
+    // (corner, primitive) of the boundary cells only.
+    let mut touching: Vec<(GridKey, u32)> = cells
+        .par_iter()
+        .filter(|(_, piece)| !piece.primitives.is_empty())
+        .flat_map_iter(|(cell, piece)| {
+            cell.key
+                .corners(domain.dim)
+                .flat_map(move |k| piece.primitives.iter().map(move |&p| (k, p)))
         })
         .collect();
-    corners.par_sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.2.cmp(&b.2)));
-    let mut points: Vec<(GridKey, f64, Vec<u32>)> = Vec::new();
-    for (key, size, primitive) in corners {
-        match points.last_mut() {
-            Some(last) if last.0 == key => {
-                last.1 = last.1.min(size);
-                if primitive != u32::MAX && last.2.last() != Some(&primitive) {
-                    last.2.push(primitive);
-                }
-            }
-            _ => points.push((
-                key,
-                size,
-                if primitive == u32::MAX { Vec::new() } else { vec![primitive] },
-            )),
+    touching.par_sort_unstable();
+    touching.dedup();
+    let mut points: Vec<NewPoint> = Vec::with_capacity(corners.len() / 3);
+    let mut primitives: Vec<u32> = Vec::with_capacity(touching.len());
+    let mut t = 0;
+    let mut i = 0;
+    while i < corners.len() {
+        let key = corners[i].0;
+        let mut grid = corners[i].1;
+        i += 1;
+        while i < corners.len() && corners[i].0 == key {
+            grid = grid.min(corners[i].1);
+            i += 1;
         }
+        while t < touching.len() && touching[t].0 < key {
+            t += 1;
+        }
+        let start = primitives.len();
+        while t < touching.len() && touching[t].0 == key {
+            primitives.push(touching[t].1);
+            t += 1;
+        }
+        points.push(NewPoint {
+            key,
+            grid,
+            primitives: start..primitives.len(),
+        });
     }
-    points
+    (points, primitives)
 }
 
 /// Where a grid point goes and which side it is on.
@@ -80,39 +192,61 @@ pub fn adjust_grid_points(world: &mut World) {
     let domain = *world.resource::<Domain>();
     let boundary = world.resource::<InputBoundary>().0.clone();
     // A rerun (after refinement) starts the grid afresh.
-    let old: Vec<Entity> = world.query_filtered::<Entity, With<GridPoint>>().iter(world).collect();
-    for e in old {
-        world.despawn(e);
-    }
-    let points = collect_grid_points(world);
-    let spawned: Vec<(GridPoint, Position, GridSize, Sign, VertexId)> = points
+    world.despawn_all::<With<GridPoint>>();
+    let (points, primitives) = collect_grid_points(world);
+    let samples: Vec<GridSample> = points
         .par_iter()
         .enumerate()
-        .map(|(i, (key, grid, candidates))| {
-            let original = domain.position(*key);
+        .map(|(i, point)| {
+            let original = domain.position(point.key);
             let (position, sign) = adjusted(
                 boundary.as_ref(),
                 original,
-                *grid,
-                key.on_root_boundary(domain.dim),
-                candidates,
+                point.grid,
+                point.key.on_root_boundary(domain.dim),
+                &primitives[point.primitives.clone()],
             );
-            (
-                GridPoint { key: *key },
-                Position(position),
-                GridSize(*grid),
+            GridSample {
+                key: point.key,
+                position,
                 sign,
-                VertexId(i as u32),
-            )
+                vertex: i as u32,
+            }
         })
         .collect();
-    let count = spawned.len() as u32;
-    let entities: Vec<Entity> = world.spawn_batch(spawned).collect();
+    let count = samples.len() as u32;
+    let entities: Vec<Entity> = world
+        .spawn_batch(samples.iter().zip(&points).map(|(s, p)| {
+            (
+                GridPoint { key: s.key },
+                Position(s.position),
+                GridSize(p.grid),
+                s.sign,
+                VertexId(s.vertex),
+            )
+        }))
+        .collect();
     let mut index = GridIndex::default();
     index.0.reserve(points.len());
-    for ((key, _, _), entity) in points.iter().zip(entities) {
-        index.0.insert(*key, entity);
+    let mut table = FxHashMap::default();
+    table.reserve(points.len());
+    for (s, entity) in samples.iter().zip(entities) {
+        index.0.insert(s.key, entity);
+        table.insert(s.key, s.vertex);
     }
     world.insert_resource(index);
     world.insert_resource(VertexCount(count));
+    let generation = world
+        .get_resource::<GridTable>()
+        .map_or(0, |t| t.generation)
+        + 1;
+    let source = world
+        .get_resource_change_ticks::<GridIndex>()
+        .map(|t| t.changed);
+    world.insert_resource(GridTable {
+        index: table,
+        samples,
+        generation,
+        source,
+    });
 }

@@ -24,7 +24,12 @@ pub fn balance_tree(world: &mut World) {
         loop {
             let targets: Vec<Entity> = {
                 let index = world.resource::<CellIndex>();
-                let leaves: Vec<CellKey> = index.0.keys().filter(|k| k.level == level).copied().collect();
+                let leaves: Vec<CellKey> = index
+                    .0
+                    .keys()
+                    .filter(|k| k.level == level)
+                    .copied()
+                    .collect();
                 let mut coarse: Vec<Entity> = leaves
                     .par_iter()
                     .flat_map_iter(|key| {
@@ -71,7 +76,11 @@ mod tests {
             f64::INFINITY
         }
         fn closest(&self, p: glam::DVec3) -> crate::geometry::BoundaryHit {
-            crate::geometry::BoundaryHit { point: p, distance: f64::INFINITY, primitive: 0 }
+            crate::geometry::BoundaryHit {
+                point: p,
+                distance: f64::INFINITY,
+                primitive: 0,
+            }
         }
         fn is_inside(&self, _: glam::DVec3) -> bool {
             false
@@ -101,7 +110,9 @@ mod tests {
         let mut worst = 0;
         for key in index.0.keys() {
             for offset in neighbor_offsets(dim) {
-                let Some(n) = key.neighbor(offset) else { continue };
+                let Some(n) = key.neighbor(offset) else {
+                    continue;
+                };
                 let p = n.origin;
                 if let Some((other, _)) = index.leaf_at(p, key.level) {
                     worst = worst.max(key.level.saturating_sub(other.level));
@@ -119,7 +130,11 @@ mod tests {
             // Refine towards the centre of the root down to level 6: the deep cells end up
             // next to level-1 cells across the centre.
             let half = crate::components::keys::ROOT_UNITS / 2;
-            let centre = if dim == 3 { [half, half, half] } else { [half, half, 0] };
+            let centre = if dim == 3 {
+                [half, half, half]
+            } else {
+                [half, half, 0]
+            };
             for _ in 0..6 {
                 let deepest = {
                     let index = world.resource::<CellIndex>();

@@ -14,14 +14,14 @@
 use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
+use smallvec::SmallVec;
 
-use crate::components::{Cell, CellMinimizers, ExtraSides, Position, Sign, VertexId};
+use crate::components::{CellMinimizers, ExtraSides, Position, Sign, VertexId};
 use crate::mesh::{Region, TriMesh};
-use crate::resources::{CellIndex, CurveInput, MeshOutput, VertexCount};
+use crate::resources::{CurveInput, MeshOutput, VertexCount};
 
-use super::minimize::{CellClass, classify, polygon_samples};
-use super::quad::{across, cell_polygon};
-use super::GridView;
+use super::adjust::GridTable;
+use super::minimize::{CellClass, QuadCells};
 
 fn region_of(sign: Sign) -> Region {
     match sign {
@@ -30,35 +30,58 @@ fn region_of(sign: Sign) -> Region {
     }
 }
 
+/// What connect needs of a cell's minimizers: (position, vertex) of the primary one and of the
+/// extra one, and the extra sides.
+type CellApexes = ((DVec3, u32), Option<(DVec3, u32)>, u32);
+
 /// Builds all triangles and the vertex array.
 pub fn connect_quadtree(world: &mut World) {
+    QuadCells::refresh(world);
     let curve = world.resource::<CurveInput>().0.clone();
+    let count = world.resource::<VertexCount>().0 as usize;
+    // Every vertex position, by vertex number.
+    let mut vertices = vec![DVec3::ZERO; count];
+    let mut query = world.query::<(&VertexId, &Position)>();
+    for (id, position) in query.iter(world) {
+        vertices[id.0 as usize] = position.0;
+    }
     let triangles: Vec<([u32; 3], Region)> = {
         let world: &World = world;
-        let grid = GridView::new(world);
-        let index = world.resource::<CellIndex>();
-        let mut query = world
-            .try_query::<(&Cell, &CellMinimizers, Option<&ExtraSides>)>()
-            .unwrap();
-        let cells: Vec<_> = query.iter(world).collect();
-        let vertex = |e: Entity| {
-            let entity = world.entity(e);
-            (entity.get::<Position>().unwrap().0, entity.get::<VertexId>().unwrap().0)
+        let grid = world.resource::<GridTable>();
+        let cells = &world.resource::<QuadCells>().cells;
+        let vertex_of = |e: Entity| {
+            let id = world
+                .get::<VertexId>(e)
+                .expect("minimizers have vertex numbers")
+                .0;
+            (vertices[id as usize], id)
         };
+        let apexes: Vec<CellApexes> = cells
+            .par_iter()
+            .map(|c| {
+                let entity = world.entity(c.entity);
+                let minimizers = entity
+                    .get::<CellMinimizers>()
+                    .expect("the minimize stage ran");
+                let mask = entity.get::<ExtraSides>().map_or(0, |s| s.0);
+                (
+                    vertex_of(minimizers.primary),
+                    minimizers.extra.map(vertex_of),
+                    mask,
+                )
+            })
+            .collect();
         cells
             .par_iter()
-            .flat_map_iter(|&(cell, minimizers, extra_sides)| {
-                let samples = polygon_samples(&grid, cell.key);
-                let polygon = cell_polygon(cell.key, |k| grid.contains(k));
-                let class = classify(&samples);
-                let (m, m_id) = vertex(minimizers.primary);
-                let extra = minimizers.extra.map(vertex);
-                let mask = extra_sides.map_or(0, |s| s.0);
+            .zip(&apexes)
+            .flat_map_iter(|(cell, &((m, m_id), extra, mask))| {
+                let mut out: SmallVec<[([u32; 3], Region); 12]> = SmallVec::new();
+                let samples = cell.samples(grid);
                 let n = samples.len();
-                let mut out = Vec::with_capacity(n + 2);
+                let mask = if extra.is_some() { mask } else { 0 };
                 let edge_region = |k: usize, apex: DVec3| {
                     let (a, b) = (&samples[k], &samples[(k + 1) % n]);
-                    match (a.sign, b.sign, class) {
+                    match (a.sign, b.sign, cell.class) {
                         (Sign::OnBoundary, Sign::OnBoundary, CellClass::Uniform(s)) => region_of(s),
                         (Sign::OnBoundary, Sign::OnBoundary, CellClass::Boundary) => {
                             let centroid = (a.position + b.position + apex) / 3.0;
@@ -81,17 +104,19 @@ pub fn connect_quadtree(world: &mut World) {
                         // Filler between the edge before a and the edge after it.
                         let masked_edge = if this_in { k } else { (k + n - 1) % n };
                         let region = edge_region(masked_edge, e);
-                        let _ = e;
-                        out.push(if this_in { ([a.vertex, e_id, m_id], region) } else { ([a.vertex, m_id, e_id], region) });
+                        out.push(if this_in {
+                            ([a.vertex, e_id, m_id], region)
+                        } else {
+                            ([a.vertex, m_id, e_id], region)
+                        });
                     }
                     let sign_change = !a.sign.is_zero() && !b.sign.is_zero() && a.sign != b.sign;
                     if sign_change {
                         if a.key < b.key {
-                            let point = across(cell.key, polygon[k].side, a.key, b.key)
-                                .expect("the curve never reaches the root box");
-                            let (_, neighbor) = index.leaf_at(point, cell.key.level).unwrap();
-                            let other = world.get::<CellMinimizers>(neighbor).unwrap();
-                            let (_, n_id) = vertex(other.primary);
+                            let other = cell
+                                .across(k)
+                                .expect("a sign-change edge has a cell across it");
+                            let (_, n_id) = apexes[other].0;
                             out.push(([a.vertex, n_id, m_id], region_of(a.sign)));
                             out.push(([b.vertex, m_id, n_id], region_of(b.sign)));
                         }
@@ -107,13 +132,7 @@ pub fn connect_quadtree(world: &mut World) {
             })
             .collect()
     };
-    let count = world.resource::<VertexCount>().0 as usize;
-    let mut vertices = vec![DVec3::ZERO; count];
-    let mut query = world.query::<(&VertexId, &Position)>();
-    for (id, position) in query.iter(world) {
-        vertices[id.0 as usize] = position.0;
-    }
-    let (elements, regions) = triangles.into_iter().unzip();
+    let (elements, regions) = triangles.into_par_iter().unzip();
     world.insert_resource(MeshOutput(TriMesh {
         vertices,
         elements,

@@ -4,57 +4,108 @@
 //!
 //! The rule read literally (m' at the centre, every inner edge picks the better of m, m')
 //! inverts triangles (DESIGN.md §2b). Here the choice is scored as a whole: m' takes a
-//! contiguous run F of edges that lie on one side of the curve, the gaps at both ends of F are
+//! contiguous run F of edges that lie on one side of the curve (an edge with both ends on the
+//! curve may join when its triangle with m' falls on that side), the gaps at both ends of F are
 //! closed by the filler triangles (m, m', v), and a choice is kept only when every triangle of
 //! the cell stays positive and the cell's sorted angle scores improve (leximin). m' is tried at
 //! the centre and at points inside the circle of radius side/4 around it.
+//!
+//! The same search repairs a boundary cell whose minimizer does not see every edge coned to it
+//! (the minimize stage leaves such cells to this stage): there any choice that makes every
+//! triangle positive beats m alone; a cell that cannot be repaired is refined on the next run.
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
 use smallvec::SmallVec;
 
-use crate::components::{Cell, CellMinimizers, ExtraSides, Minimizer, Position, Sign, VertexId};
-use crate::resources::{Domain, VertexCount};
+use crate::components::{CellMinimizers, ExtraSides, Minimizer, Position, Sign, VertexId};
+use crate::resources::{Domain, RefineRequests, VertexCount};
 
-use super::minimize::{CellClass, classify, polygon_samples};
-use super::{GridSample, GridView, angle_score_2d};
+use super::adjust::GridTable;
+use super::minimize::is_sign_change;
+use super::minimize::{CellClass, QuadCells};
+use super::quality::{SCORE_MARGIN, ScoreFloor, fast_score_2d};
+use super::{GridSample, orient2};
 
-/// The region side of a polygon edge, or `None` for a sign-change edge or an edge with both
-/// ends on the curve.
-fn edge_side(a: &GridSample, b: &GridSample) -> Option<Sign> {
+/// What a polygon edge is to the extra minimizer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum EdgeKind {
+    /// Its triangles belong to this side.
+    Side(Sign),
+    /// Both ends on the curve: its triangle's region is the side its centroid falls on.
+    Wild,
+    /// A sign-change edge: never coned, ends every run.
+    Break,
+}
+
+fn edge_kind(a: &GridSample, b: &GridSample) -> EdgeKind {
     match (a.sign, b.sign) {
-        (Sign::OnBoundary, Sign::OnBoundary) => None,
-        (Sign::OnBoundary, s) | (s, Sign::OnBoundary) => Some(s),
-        (s, t) if s == t => Some(s),
-        _ => None,
+        (Sign::OnBoundary, Sign::OnBoundary) => EdgeKind::Wild,
+        (Sign::OnBoundary, s) | (s, Sign::OnBoundary) => EdgeKind::Side(s),
+        (s, t) if s == t => EdgeKind::Side(s),
+        _ => EdgeKind::Break,
     }
 }
 
-/// Angle scores of every fan and filler triangle of the cell when edges in `mask` use `extra`.
-fn cell_scores(samples: &[GridSample], m: DVec3, extra: DVec3, mask: u32) -> SmallVec<[f64; 12]> {
+/// Which triangles [`for_cell_triangles`] visits: those with apex m outside the mask (the same
+/// for every position of the extra minimizer), the others (fillers and the fan of the masked
+/// edges), or all.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Part {
+    Fixed,
+    Moving,
+    All,
+}
+
+/// Calls `visit` with the fan and filler triangles of the cell (the `part` of them) when the
+/// edges in `mask` use `extra`; stops when `visit` returns false.
+#[inline]
+fn for_cell_triangles(
+    samples: &[GridSample],
+    m: DVec3,
+    extra: DVec3,
+    mask: u32,
+    part: Part,
+    mut visit: impl FnMut(DVec3, DVec3, DVec3) -> bool,
+) {
     let n = samples.len();
-    let mut scores = SmallVec::new();
+    let moving = part != Part::Fixed;
+    let fixed = part != Part::Moving;
     for k in 0..n {
         let (a, b) = (&samples[k], &samples[(k + 1) % n]);
         let prev_in = mask >> ((k + n - 1) % n) & 1 == 1;
         let this_in = mask >> k & 1 == 1;
-        if this_in != prev_in {
+        if this_in != prev_in && moving {
             // Filler at vertex a between the edge before it and this edge.
-            let filler = if this_in {
-                angle_score_2d(a.position, extra, m)
+            let go_on = if this_in {
+                visit(a.position, extra, m)
             } else {
-                angle_score_2d(a.position, m, extra)
+                visit(a.position, m, extra)
             };
-            scores.push(filler);
+            if !go_on {
+                return;
+            }
         }
         let is_sign_change = !a.sign.is_zero() && !b.sign.is_zero() && a.sign != b.sign;
-        if !is_sign_change {
+        if !is_sign_change && (if this_in { moving } else { fixed }) {
             let apex = if this_in { extra } else { m };
-            scores.push(angle_score_2d(a.position, b.position, apex));
+            if !visit(a.position, b.position, apex) {
+                return;
+            }
         }
     }
-    scores.sort_by(f64::total_cmp);
+}
+
+/// Sorted angle scores of every fan and filler triangle of the cell when edges in `mask` use
+/// `extra`.
+fn cell_scores(samples: &[GridSample], m: DVec3, extra: DVec3, mask: u32) -> SmallVec<[f64; 12]> {
+    let mut scores = SmallVec::new();
+    for_cell_triangles(samples, m, extra, mask, Part::All, |a, b, c| {
+        scores.push(fast_score_2d(a, b, c));
+        true
+    });
+    scores.sort_unstable_by(f64::total_cmp);
     scores
 }
 
@@ -68,43 +119,146 @@ fn better(a: &[f64], b: &[f64]) -> bool {
     a.len() < b.len()
 }
 
+/// A maximal run of polygon edges on one side of the curve, with that side.
+type Run = (SmallVec<[usize; 8]>, Option<Sign>);
+
 /// The best (extra position, edge mask) for a lopsided boundary cell, if it beats m alone.
-pub fn choose_extra(samples: &[GridSample], m: DVec3, center: DVec3, size: f64) -> Option<(DVec3, u32)> {
+/// Edges with both ends on the curve stay with m (see [`choose_extra_with`]).
+pub fn choose_extra(
+    samples: &[GridSample],
+    m: DVec3,
+    center: DVec3,
+    size: f64,
+) -> Option<(DVec3, u32)> {
+    choose_extra_with(samples, m, center, size, None)
+}
+
+/// [`choose_extra`] where the extra minimizer may also take an edge with both ends on the curve
+/// when `inside` (the curve's inside test) puts its triangle on the side of the run it joins.
+pub fn choose_extra_with(
+    samples: &[GridSample],
+    m: DVec3,
+    center: DVec3,
+    size: f64,
+    inside: Option<&(dyn Fn(DVec3) -> bool + Sync)>,
+) -> Option<(DVec3, u32)> {
     let n = samples.len();
-    let sides: SmallVec<[Option<Sign>; 8]> =
-        (0..n).map(|k| edge_side(&samples[k], &samples[(k + 1) % n])).collect();
-    let start = (0..n).find(|&k| sides[k] != sides[(k + n - 1) % n])?;
-    // Maximal runs of edges on one side, in cyclic order starting at a run boundary.
-    let mut runs: SmallVec<[SmallVec<[usize; 8]>; 4]> = SmallVec::new();
+    let kinds: SmallVec<[EdgeKind; 8]> = (0..n)
+        .map(|k| edge_kind(&samples[k], &samples[(k + 1) % n]))
+        .collect();
+    let start = (0..n).find(|&k| kinds[k] != kinds[(k + n - 1) % n])?;
+    // Maximal runs of edges on one side, in cyclic order starting at a run boundary; an edge
+    // with both ends on the curve joins the runs on both sides of it, and the extra minimizer
+    // may take it only where its triangle falls on the run's side.
+    let mut runs: SmallVec<[Run; 4]> = SmallVec::new();
+    let mut open = false;
     for step in 0..n {
         let k = (start + step) % n;
-        match sides[k] {
-            Some(_) if step > 0 && sides[(k + n - 1) % n] == sides[k] => {
-                runs.last_mut().unwrap().push(k);
+        match kinds[k] {
+            EdgeKind::Break => open = false,
+            EdgeKind::Wild if open => runs.last_mut().unwrap().0.push(k),
+            EdgeKind::Wild => {
+                runs.push((SmallVec::from_slice(&[k]), None));
+                open = true;
             }
-            Some(_) => runs.push(SmallVec::from_slice(&[k])),
-            None => {}
+            EdgeKind::Side(s) if open && runs.last().unwrap().1.is_none_or(|t| t == s) => {
+                let run = runs.last_mut().unwrap();
+                run.0.push(k);
+                run.1 = Some(s);
+            }
+            EdgeKind::Side(s) => {
+                // Edges on the curve just before may belong to this run as well.
+                let mut run: SmallVec<[usize; 8]> = SmallVec::new();
+                if open {
+                    let last = &runs.last().unwrap().0;
+                    let wild = last
+                        .iter()
+                        .rev()
+                        .take_while(|&&j| kinds[j] == EdgeKind::Wild)
+                        .count();
+                    run.extend_from_slice(&last[last.len() - wild..]);
+                }
+                run.push(k);
+                runs.push((run, Some(s)));
+                open = true;
+            }
         }
     }
+    // The centre and two rings of eight points around it.
+    const H: f64 = std::f64::consts::FRAC_1_SQRT_2;
+    const DIRECTIONS: [(f64, f64); 8] = [
+        (1.0, 0.0),
+        (H, H),
+        (0.0, 1.0),
+        (-H, H),
+        (-1.0, 0.0),
+        (-H, -H),
+        (0.0, -1.0),
+        (H, -H),
+    ];
     let mut candidates: SmallVec<[DVec3; 17]> = SmallVec::from_slice(&[center]);
     for ring in [0.125, 0.22] {
-        for i in 0..8 {
-            let t = i as f64 * std::f64::consts::FRAC_PI_4;
-            candidates.push(center + DVec3::new(t.cos(), t.sin(), 0.0) * (ring * size));
+        for (x, y) in DIRECTIONS {
+            candidates.push(center + DVec3::new(x, y, 0.0) * (ring * size));
         }
     }
     let baseline = cell_scores(samples, m, m, 0);
+    let mut test = (f64::NAN, ScoreFloor::new(-180.0));
     let mut best: Option<(SmallVec<[f64; 12]>, DVec3, u32)> = None;
-    for run in &runs {
+    for (run, side) in &runs {
+        let Some(side) = *side else { continue };
         for first in 0..run.len() {
             for last in first..run.len() {
                 let mask = run[first..=last].iter().fold(0u32, |acc, &k| acc | 1 << k);
+                let wild: SmallVec<[usize; 8]> = run[first..=last]
+                    .iter()
+                    .copied()
+                    .filter(|&k| kinds[k] == EdgeKind::Wild)
+                    .collect();
+                // The triangles the extra minimizer's position does not change, scored once.
+                let mut fixed: SmallVec<[f64; 12]> = SmallVec::new();
+                for_cell_triangles(samples, m, m, mask, Part::Fixed, |a, b, c| {
+                    fixed.push(fast_score_2d(a, b, c));
+                    true
+                });
+                let fixed_worst = fixed.iter().copied().fold(f64::INFINITY, f64::min);
                 for &extra in &candidates {
-                    let scores = cell_scores(samples, m, extra, mask);
-                    if scores[0] <= -180.0 {
+                    let reference = best.as_ref().map_or(&baseline, |b| &b.0);
+                    // A choice whose worst triangle is clearly below the reference's worst, or
+                    // inverted, loses at once.
+                    let floor = reference
+                        .first()
+                        .map_or(-180.0, |&w| (w - SCORE_MARGIN).max(-179.0));
+                    if fixed_worst < floor {
+                        break;
+                    }
+                    if test.0 != floor {
+                        test = (floor, ScoreFloor::new(floor));
+                    }
+                    let test = &test.1;
+                    let mut passes = true;
+                    for_cell_triangles(samples, m, extra, mask, Part::Moving, |a, b, c| {
+                        passes = test.passes(a, b, c);
+                        passes
+                    });
+                    if !passes {
                         continue;
                     }
-                    let reference = best.as_ref().map_or(&baseline, |b| &b.0);
+                    let on_side = |k: usize| {
+                        let (a, b) = (samples[k].position, samples[(k + 1) % n].position);
+                        inside.is_some_and(|inside| {
+                            inside((a + b + extra) / 3.0) == (side == Sign::Inside)
+                        })
+                    };
+                    if !wild.iter().all(|&k| on_side(k)) {
+                        continue;
+                    }
+                    let mut scores = fixed.clone();
+                    for_cell_triangles(samples, m, extra, mask, Part::Moving, |a, b, c| {
+                        scores.push(fast_score_2d(a, b, c));
+                        true
+                    });
+                    scores.sort_unstable_by(f64::total_cmp);
                     if better(&scores, reference) {
                         best = Some((scores, extra, mask));
                     }
@@ -115,59 +269,142 @@ pub fn choose_extra(samples: &[GridSample], m: DVec3, center: DVec3, size: f64) 
     best.map(|(_, extra, mask)| (extra, mask))
 }
 
-/// Adds extra minimizers to the lopsided boundary cells where they improve the angles.
+/// What the stage does with a boundary cell.
+enum Outcome {
+    /// (cell, its primary minimizer, the extra minimizer's position, the sides it takes).
+    Extra(Entity, Entity, DVec3, u32),
+    /// The cell's triangles cannot all be made positive: refine it.
+    Refine(crate::components::CellKey),
+}
+
+/// Adds extra minimizers to the lopsided boundary cells where they improve the angles, and to
+/// the boundary cells whose minimizer does not see every edge coned to it (the minimize stage
+/// leaves those when extra minimizers are on), where they make every triangle positive; such a
+/// cell that cannot be repaired is refined on the next run.
 pub fn extra_minimizers_quadtree(world: &mut World) {
-    if !world.resource::<crate::resources::Settings>().0.extra_minimizers {
+    // A rerun starts from cells without extra sides (the minimize stage has just replaced
+    // every minimizer).
+    let stale: Vec<Entity> = world
+        .query_filtered::<Entity, With<ExtraSides>>()
+        .iter(world)
+        .collect();
+    for e in stale {
+        world.entity_mut(e).remove::<ExtraSides>();
+    }
+    if !world
+        .resource::<crate::resources::Settings>()
+        .0
+        .extra_minimizers
+    {
         return;
     }
+    QuadCells::refresh(world);
     let domain = *world.resource::<Domain>();
-    let chosen: Vec<(Entity, Entity, DVec3, u32)> = {
+    let curve = world.resource::<crate::resources::CurveInput>().0.clone();
+    let inside = |p: DVec3| curve.is_inside(p.truncate());
+    let outcomes: Vec<Outcome> = {
         let world: &World = world;
-        let grid = GridView::new(world);
-        let mut query = world.try_query::<(Entity, &Cell, &CellMinimizers)>().unwrap();
-        let cells: Vec<_> = query.iter(world).collect();
+        let grid = world.resource::<GridTable>();
+        let cells = &world.resource::<QuadCells>().cells;
+        let primary_of = |e: Entity| {
+            let minimizers = world.get::<CellMinimizers>(e)?;
+            let primary = world.entity(minimizers.primary);
+            Some((
+                minimizers.primary,
+                primary.get::<Minimizer>()?.on_boundary,
+                primary.get::<Position>()?.0,
+            ))
+        };
         cells
             .par_iter()
-            .filter_map(|&(entity, cell, minimizers)| {
-                let minimizer = world.get::<Minimizer>(minimizers.primary)?;
-                if !minimizer.on_boundary {
+            .filter(|c| c.class == CellClass::Boundary)
+            .filter_map(|c| {
+                let (primary, on_boundary, m) = primary_of(c.entity)?;
+                if !on_boundary {
                     return None;
                 }
-                let m = world.get::<Position>(minimizers.primary)?.0;
-                let center = domain.cell_center(cell.key);
-                let size = domain.cell_size(cell.key);
-                if (m - center).length() <= size * 0.25 {
+                let samples = c.samples(grid);
+                let n = samples.len();
+                let fan_positive = (0..n).all(|k| {
+                    let (a, b) = (&samples[k], &samples[(k + 1) % n]);
+                    is_sign_change(a, b) || orient2(a.position, b.position, m) > 0.0
+                });
+                let center = domain.cell_center(c.key);
+                let size = domain.cell_size(c.key);
+                if fan_positive && (m - center).length() <= size * 0.25 {
                     return None;
                 }
-                let samples = polygon_samples(&grid, cell.key);
-                if classify(&samples) != CellClass::Boundary {
-                    return None;
+                if !fan_positive {
+                    // Repair: the triangles across sign-change edges must be positive already
+                    // (an extra minimizer does not change them), the rest must all become so.
+                    let across_positive = (0..n).all(|k| {
+                        let (a, b) = (&samples[k], &samples[(k + 1) % n]);
+                        if !is_sign_change(a, b) {
+                            return true;
+                        }
+                        let Some(other) = c.across(k).and_then(|j| primary_of(cells[j].entity))
+                        else {
+                            return false;
+                        };
+                        orient2(a.position, other.2, m) > 0.0
+                            && orient2(b.position, m, other.2) > 0.0
+                    });
+                    if !across_positive {
+                        return Some(Outcome::Refine(c.key));
+                    }
                 }
-                let (extra, mask) = choose_extra(&samples, m, center, size)?;
-                Some((entity, minimizers.primary, extra, mask))
+                match choose_extra_with(&samples, m, center, size, Some(&inside)) {
+                    Some((extra, mask)) => Some(Outcome::Extra(c.entity, primary, extra, mask)),
+                    None if !fan_positive => Some(Outcome::Refine(c.key)),
+                    None => None,
+                }
             })
             .collect()
     };
-    let first = world.resource::<VertexCount>().0;
-    for (i, &(cell, primary, position, mask)) in chosen.iter().enumerate() {
-        let extra = world
-            .spawn((
-                Minimizer {
-                    cell,
-                    on_boundary: false,
-                    extra: true,
-                },
-                Position(position),
-                VertexId(first + i as u32),
-            ))
-            .id();
-        world.entity_mut(cell).insert((
-            CellMinimizers {
-                primary,
-                extra: Some(extra),
-            },
-            ExtraSides(mask),
-        ));
+    let mut chosen: Vec<(Entity, Entity, DVec3, u32)> = Vec::new();
+    let mut refine = Vec::new();
+    for outcome in outcomes {
+        match outcome {
+            Outcome::Extra(cell, primary, extra, mask) => chosen.push((cell, primary, extra, mask)),
+            Outcome::Refine(key) => refine.push(key),
+        }
     }
+    world.resource_mut::<RefineRequests>().0.extend(refine);
+    let first = world.resource::<VertexCount>().0;
+    let extras: Vec<Entity> = world
+        .spawn_batch(
+            chosen
+                .iter()
+                .enumerate()
+                .map(|(i, &(cell, _, position, _))| {
+                    (
+                        Minimizer {
+                            cell,
+                            on_boundary: false,
+                            extra: true,
+                        },
+                        Position(position),
+                        VertexId(first + i as u32),
+                    )
+                }),
+        )
+        .collect();
+    world.insert_batch(
+        chosen
+            .iter()
+            .zip(extras)
+            .map(|(&(cell, primary, _, mask), extra)| {
+                (
+                    cell,
+                    (
+                        CellMinimizers {
+                            primary,
+                            extra: Some(extra),
+                        },
+                        ExtraSides(mask),
+                    ),
+                )
+            }),
+    );
     world.resource_mut::<VertexCount>().0 = first + chosen.len() as u32;
 }

@@ -1,24 +1,38 @@
 //! Minimize stage (2D, paper §3.3): one minimizer per leaf cell.
 //!
 //! A cell whose grid points are all on one side (snapped points aside) keeps its centre.
-//! A boundary cell (points on both sides, or all snapped) takes the projection of its centre
-//! onto the curve; if that falls outside the cell's kernel, the projection of the midpoint of
-//! the curve's crossings with the cell edges; failing that, the curve point inside the kernel
-//! nearest the centre. Then the special case of Fig. 6: when a grid point at the end of a
-//! sign-change edge sees the minimizer under less than 19.47° from the curve, the minimizer
+//! A boundary cell (points on both sides, or all snapped) takes a sharp corner of the curve
+//! inside it when there is one it can use ([`corner_minimizer`]), otherwise the projection of
+//! its centre onto the curve; if that falls outside the cell's kernel, the projection of the
+//! midpoint of the curve's crossings with the cell edges; failing that, the curve point inside
+//! the kernel nearest the centre. Then the special case of Fig. 6: when a grid point at the end
+//! of a sign-change edge sees the minimizer under less than 19.47° from the curve, the minimizer
 //! slides along the curve so that both sides get the same angle (|AD|/|C'D| = |BE|/|C'E|).
+//! Finally every boundary minimizer not on a corner slides along the curve to the point whose
+//! triangles (with the neighbours' current choices) have the best angles.
+//!
+//! A cell that no curve point sees whole (a corner cut off by the curve next to pushed hanging
+//! nodes) gets the curve point with the fewest inverted triangles; with extra minimizers on,
+//! the next stage repairs it (or asks for its refinement), otherwise it is refined at once.
+//!
+//! The stage also leaves [`QuadCells`]: each leaf's polygon and neighbours as plain data, which
+//! the extra-minimizer and connect stages reuse.
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
 use smallvec::SmallVec;
 
-use crate::components::{BoundaryPiece, Cell, CellKey, CellMinimizers, Minimizer, Position, Sign, VertexId};
+use crate::components::{
+    BoundaryPiece, Cell, CellKey, CellMinimizers, GridKey, Minimizer, Position, Sign, VertexId,
+};
 use crate::geometry::curve::Curve;
-use crate::resources::{CurveInput, Domain, RefineRequests, VertexCount};
+use crate::resources::{CellIndex, CurveInput, Domain, RefineRequests, VertexCount};
 
-use super::quad::cell_polygon;
-use super::{GridSample, GridView, angle_score_2d, orient2};
+use super::adjust::GridTable;
+use super::quad::{Side, across, cell_polygon};
+use super::quality::{SCORE_MARGIN, ScoreFloor};
+use super::{GridSample, GridView, orient2};
 
 /// The side a cell's elements belong to when it is not a boundary cell.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,24 +69,211 @@ pub fn in_kernel(samples: &[GridSample], m: DVec3) -> bool {
     (0..n).all(|k| orient2(samples[k].position, samples[(k + 1) % n].position, m) > 0.0)
 }
 
-/// The boundary point chosen for a boundary cell, and whether it sees the whole cell.
+/// True when the polygon edge from `a` to `b` has its ends on opposite sides (neither snapped).
+#[inline]
+pub fn is_sign_change(a: &GridSample, b: &GridSample) -> bool {
+    !a.sign.is_zero() && !b.sign.is_zero() && a.sign != b.sign
+}
+
+/// [`in_kernel`] for the edges that are coned to the minimizer: a sign-change edge has the
+/// triangles (a, m', m) and (b, m, m') with the neighbour's minimizer m' instead, which the
+/// caller checks once m' is known.
+pub fn in_fan_kernel(samples: &[GridSample], m: DVec3) -> bool {
+    let n = samples.len();
+    (0..n).all(|k| {
+        let (a, b) = (&samples[k], &samples[(k + 1) % n]);
+        is_sign_change(a, b) || orient2(a.position, b.position, m) > 0.0
+    })
+}
+
+const NONE: u32 = u32::MAX;
+
+/// A leaf cell as the 2D stages after adjust see it.
+#[derive(Clone, Debug)]
+pub struct QuadCell {
+    pub entity: Entity,
+    pub key: CellKey,
+    pub class: CellClass,
+    /// Number of polygon vertices (4 to 8).
+    pub len: u8,
+    /// [`GridTable`] slots of the polygon's vertices, counter-clockwise from the lowest corner.
+    pub polygon: [u32; 8],
+    /// Side of the cell each polygon edge (from vertex k to k + 1) lies on.
+    pub sides: [Side; 8],
+    /// For a sign-change edge, the index in [`QuadCells::cells`] of the cell across it;
+    /// `u32::MAX` otherwise.
+    pub across: [u32; 8],
+    /// The boundary primitives of the cell.
+    pub primitives: SmallVec<[u32; 6]>,
+}
+
+impl QuadCell {
+    /// The polygon's grid points.
+    #[inline]
+    pub fn samples(&self, grid: &GridTable) -> SmallVec<[GridSample; 8]> {
+        self.polygon[..self.len as usize]
+            .iter()
+            .map(|&s| grid.samples[s as usize])
+            .collect()
+    }
+
+    /// The cell across polygon edge k, if that edge changes sign.
+    #[inline]
+    pub fn across(&self, k: usize) -> Option<usize> {
+        (self.across[k] != NONE).then_some(self.across[k] as usize)
+    }
+}
+
+/// Every leaf cell's polygon and sign-change neighbours, for the grid of one adjust run.
+/// [`QuadCells::refresh`] (re)builds it when the grid changed.
+#[derive(Resource, Default, Debug)]
+pub struct QuadCells {
+    pub cells: Vec<QuadCell>,
+    /// [`GridTable::generation`] this was built for.
+    generation: u64,
+}
+
+impl QuadCells {
+    /// Makes sure the world holds the cells of its current grid.
+    pub fn refresh(world: &mut World) {
+        GridTable::refresh(world);
+        let generation = world.resource::<GridTable>().generation;
+        if world
+            .get_resource::<QuadCells>()
+            .is_some_and(|q| q.generation == generation && !q.cells.is_empty())
+        {
+            return;
+        }
+        let cells = {
+            let world: &World = world;
+            let grid = world.resource::<GridTable>();
+            let index = world.resource::<CellIndex>();
+            let mut query = world
+                .try_query::<(Entity, &Cell, &BoundaryPiece)>()
+                .unwrap();
+            let leaves: Vec<(Entity, &Cell, &BoundaryPiece)> = query.iter(world).collect();
+            let mut slot_of: Vec<u32> = Vec::new();
+            for (i, (e, _, _)) in leaves.iter().enumerate() {
+                let at = e.index_u32() as usize;
+                if slot_of.len() <= at {
+                    slot_of.resize(at + 1, NONE);
+                }
+                slot_of[at] = i as u32;
+            }
+            leaves
+                .par_iter()
+                .map(|&(entity, cell, piece)| {
+                    build_cell(grid, index, &slot_of, entity, cell.key, piece)
+                })
+                .collect()
+        };
+        world.insert_resource(QuadCells { cells, generation });
+    }
+}
+
+/// One leaf's polygon (corners and hanging midpoints), class and sign-change neighbours.
+fn build_cell(
+    grid: &GridTable,
+    index: &CellIndex,
+    slot_of: &[u32],
+    entity: Entity,
+    key: CellKey,
+    piece: &BoundaryPiece,
+) -> QuadCell {
+    let [x, y, _] = key.origin;
+    let s = key.size();
+    let h = s / 2;
+    let corners = [(x, y), (x + s, y), (x + s, y + s), (x, y + s)];
+    let mids = [(x + h, y), (x + s, y + h), (x + h, y + s), (x, y + h)];
+    let side_of = [Side::Bottom, Side::Right, Side::Top, Side::Left];
+    let mut polygon = [0u32; 8];
+    let mut keys = [GridKey(0); 8];
+    let mut sides = [Side::Bottom; 8];
+    let mut len = 0;
+    for k in 0..4 {
+        let corner = GridKey::new([corners[k].0, corners[k].1, 0]);
+        polygon[len] = grid.slot(corner).expect("cell corners are grid points");
+        keys[len] = corner;
+        sides[len] = side_of[k];
+        len += 1;
+        if h > 0 {
+            let mid = GridKey::new([mids[k].0, mids[k].1, 0]);
+            if let Some(slot) = grid.slot(mid) {
+                polygon[len] = slot;
+                keys[len] = mid;
+                sides[len] = side_of[k];
+                len += 1;
+            }
+        }
+    }
+    let sample = |k: usize| &grid.samples[polygon[k] as usize];
+    let mut inside = false;
+    let mut outside = false;
+    for k in 0..len {
+        inside |= sample(k).sign == Sign::Inside;
+        outside |= sample(k).sign == Sign::Outside;
+    }
+    let class = match (inside, outside) {
+        (true, false) => CellClass::Uniform(Sign::Inside),
+        (false, true) => CellClass::Uniform(Sign::Outside),
+        _ => CellClass::Boundary,
+    };
+    let mut neighbours = [NONE; 8];
+    if inside && outside {
+        for k in 0..len {
+            let next = (k + 1) % len;
+            if !is_sign_change(sample(k), sample(next)) {
+                continue;
+            }
+            neighbours[k] = across(key, sides[k], keys[k], keys[next])
+                .and_then(|p| index.leaf_at(p, key.level))
+                .and_then(|(_, e)| slot_of.get(e.index_u32() as usize).copied())
+                .unwrap_or(NONE);
+        }
+    }
+    QuadCell {
+        entity,
+        key,
+        class,
+        len: len as u8,
+        polygon,
+        sides,
+        across: neighbours,
+        primitives: if class == CellClass::Boundary {
+            piece.primitives.clone()
+        } else {
+            SmallVec::new()
+        },
+    }
+}
+
+/// The boundary point chosen for a boundary cell, and whether it sees the whole cell (`Strict`),
+/// only the edges coned to it (`Fan`: the triangles across its sign-change edges are checked
+/// once the neighbours are chosen) or neither.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Sight {
+    Strict,
+    Fan,
+    Blind,
+}
+
 fn boundary_minimizer(
     curve: &Curve,
     center: DVec3,
     size: f64,
     segments: &[u32],
     samples: &[GridSample],
-) -> (DVec3, bool) {
+) -> (DVec3, Sight) {
     let project = |p: DVec3| {
         curve
             .closest_among(p.truncate(), segments)
             .map(|h| h.point.extend(0.0))
     };
     let Some(first) = project(center) else {
-        return (center, false);
+        return (center, Sight::Blind);
     };
     if in_kernel(samples, first) {
-        return (first, true);
+        return (first, Sight::Strict);
     }
     // Fallback of Fig. 3d: the midpoint of where the curve crosses the cell's edges.
     let n = samples.len();
@@ -81,10 +282,11 @@ fn boundary_minimizer(
         let (a, b) = (samples[k], samples[(k + 1) % n]);
         if a.sign.is_zero() {
             crossings.push(a.position);
-        } else if !b.sign.is_zero() && a.sign != b.sign {
-            if let Some(x) = crossing(curve, segments, a.position, b.position) {
-                crossings.push(x);
-            }
+        } else if !b.sign.is_zero()
+            && a.sign != b.sign
+            && let Some(x) = crossing(curve, segments, a.position, b.position)
+        {
+            crossings.push(x);
         }
     }
     if !crossings.is_empty() {
@@ -92,25 +294,70 @@ fn boundary_minimizer(
         if let Some(m) = project(mid)
             && in_kernel(samples, m)
         {
-            return (m, true);
+            return (m, Sight::Strict);
         }
     }
-    // Last resort: the curve point in the kernel nearest the centre.
+    // Last resort: the curve point in the kernel nearest the centre; failing that, in the
+    // kernel of the coned edges.
+    for (test, sight) in [
+        (in_kernel as fn(&[GridSample], DVec3) -> bool, Sight::Strict),
+        (in_fan_kernel, Sight::Fan),
+    ] {
+        let mut best: Option<(f64, DVec3)> = None;
+        for &s in segments {
+            let (a, b) = curve.segment(s);
+            for i in 0..=32 {
+                let p = (a + (b - a) * (i as f64 / 32.0)).extend(0.0);
+                let d = (p - center).length();
+                if d < size && best.is_none_or(|(bd, _)| d < bd) && test(samples, p) {
+                    best = Some((d, p));
+                }
+            }
+        }
+        if let Some((_, p)) = best {
+            return (p, sight);
+        }
+    }
+    (first, Sight::Blind)
+}
+
+/// A corner closer than this fraction of the cell's side to a vertex of the cell's polygon is
+/// not taken as the minimizer: the boundary edge between them would be a sliver's side.
+pub const CORNER_CLEARANCE: f64 = 0.1;
+
+/// A sharp corner of the curve (turn above [`crate::geometry::curve::CORNER_TURN_DEG`]) inside
+/// the cell (box `lo`-`hi`) that sees the whole cell and keeps [`CORNER_CLEARANCE`] from the
+/// polygon's vertices: the sharpest, if there are several. A minimizer there keeps the feature
+/// in the mesh boundary (the Hausdorff error stays small) and does not slide.
+pub fn corner_minimizer(
+    curve: &Curve,
+    lo: DVec3,
+    hi: DVec3,
+    segments: &[u32],
+    samples: &[GridSample],
+) -> Option<DVec3> {
     let mut best: Option<(f64, DVec3)> = None;
     for &s in segments {
-        let (a, b) = curve.segment(s);
-        for i in 0..=32 {
-            let p = (a + (b - a) * (i as f64 / 32.0)).extend(0.0);
-            let d = (p - center).length();
-            if d < size && in_kernel(samples, p) && best.is_none_or(|(bd, _)| d < bd) {
-                best = Some((d, p));
+        for i in curve.segments[s as usize] {
+            if !curve.is_corner(i) {
+                continue;
+            }
+            let p = curve.points[i as usize].extend(0.0);
+            let turn = curve.turn_deg[i as usize];
+            let clear = samples
+                .iter()
+                .all(|v| (v.position - p).length() >= CORNER_CLEARANCE * (hi.x - lo.x));
+            if p.cmpge(lo).all()
+                && p.cmple(hi).all()
+                && best.is_none_or(|(t, _)| turn > t)
+                && clear
+                && in_kernel(samples, p)
+            {
+                best = Some((turn, p));
             }
         }
     }
-    match best {
-        Some((_, p)) => (p, true),
-        None => (first, false),
-    }
+    best.map(|(_, p)| p)
 }
 
 /// Where the segment ab (with ends on opposite sides) crosses the curve.
@@ -127,7 +374,8 @@ fn crossing(curve: &Curve, segments: &[u32], a: DVec3, b: DVec3) -> Option<DVec3
         }
         let t = (c - a2).perp_dot(q) / denom;
         let u = (c - a2).perp_dot(r) / denom;
-        if (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u) && best.is_none_or(|(bt, _)| t < bt) {
+        if (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u) && best.is_none_or(|(bt, _)| t < bt)
+        {
             best = Some((t, (a2 + r * t).extend(0.0)));
         }
     }
@@ -146,7 +394,7 @@ fn balance_along_curve(curve: &Curve, segments: &[u32], samples: &[GridSample], 
     let mut worst: [Option<(f64, DVec3, f64)>; 2] = [None, None];
     for k in 0..n {
         let (p, q) = (samples[k], samples[(k + 1) % n]);
-        if p.sign.is_zero() || q.sign.is_zero() || p.sign == q.sign {
+        if !is_sign_change(&p, &q) {
             continue;
         }
         for end in [p, q] {
@@ -179,43 +427,72 @@ fn balance_along_curve(curve: &Curve, segments: &[u32], samples: &[GridSample], 
 /// How many times boundary minimizers are re-chosen against their neighbours' choices.
 const SLIDE_SWEEPS: usize = 2;
 
-/// Curve points of the cell that may serve as its minimizer: the first choice, and points
-/// spread along the curve pieces inside the cell, all inside the cell's kernel.
-fn slide_candidates(curve: &Curve, segments: &[u32], samples: &[GridSample], first: DVec3) -> SmallVec<[DVec3; 48]> {
-    let mut candidates: SmallVec<[DVec3; 48]> = SmallVec::new();
-    candidates.push(first);
+/// Calls `visit` with the curve points of the cell that may serve as its minimizer: points
+/// spread along the curve pieces inside the cell (the caller tests which the cell sees).
+#[inline]
+fn for_slide_candidates(curve: &Curve, segments: &[u32], mut visit: impl FnMut(DVec3)) {
     let per_segment = (40 / segments.len().max(1)).clamp(3, 16);
     for &s in segments {
         let (a, b) = curve.segment(s);
         for i in 0..=per_segment {
-            let p = (a + (b - a) * (i as f64 / per_segment as f64)).extend(0.0);
-            if in_kernel(samples, p) {
-                candidates.push(p);
-            }
+            visit((a + (b - a) * (i as f64 / per_segment as f64)).extend(0.0));
         }
     }
-    candidates
 }
 
-/// Sorted angle scores of the triangles of a boundary cell that have `m` as a vertex, with the
-/// neighbours' minimizers across sign-change edges at `across_edges[k]`.
-fn minimizer_scores(samples: &[GridSample], m: DVec3, across_edges: &[Option<DVec3>]) -> SmallVec<[f64; 16]> {
+/// Calls `visit` with the triangles of a boundary cell that have `m` as a vertex, with the
+/// neighbours' minimizers across sign-change edges at `across_edges[k]`; stops when `visit`
+/// returns false.
+#[inline]
+fn for_minimizer_triangles(
+    samples: &[GridSample],
+    m: DVec3,
+    across_edges: &[Option<DVec3>],
+    mut visit: impl FnMut(DVec3, DVec3, DVec3) -> bool,
+) {
     let n = samples.len();
-    let mut scores: SmallVec<[f64; 16]> = SmallVec::new();
     for k in 0..n {
         let (a, b) = (&samples[k], &samples[(k + 1) % n]);
-        let sign_change = !a.sign.is_zero() && !b.sign.is_zero() && a.sign != b.sign;
-        if sign_change {
-            if let Some(other) = across_edges[k] {
-                scores.push(angle_score_2d(a.position, other, m));
-                scores.push(angle_score_2d(b.position, m, other));
+        if is_sign_change(a, b) {
+            if let Some(other) = across_edges[k]
+                && (!visit(a.position, other, m) || !visit(b.position, m, other))
+            {
+                return;
             }
-        } else {
-            scores.push(angle_score_2d(a.position, b.position, m));
+        } else if !visit(a.position, b.position, m) {
+            return;
         }
     }
-    scores.sort_by(f64::total_cmp);
+}
+
+/// Sorted angle scores of the triangles of a boundary cell that have `m` as a vertex.
+fn minimizer_scores(
+    samples: &[GridSample],
+    m: DVec3,
+    across_edges: &[Option<DVec3>],
+) -> SmallVec<[f64; 16]> {
+    let mut scores: SmallVec<[f64; 16]> = SmallVec::new();
+    for_minimizer_triangles(samples, m, across_edges, |a, b, c| {
+        scores.push(super::quality::fast_score_2d(a, b, c));
+        true
+    });
+    scores.sort_unstable_by(f64::total_cmp);
     scores
+}
+
+/// The worst of those scores, or anything below `floor` as soon as one is.
+fn minimizer_worst(
+    samples: &[GridSample],
+    m: DVec3,
+    across_edges: &[Option<DVec3>],
+    floor: f64,
+) -> f64 {
+    let mut worst = f64::INFINITY;
+    for_minimizer_triangles(samples, m, across_edges, |a, b, c| {
+        worst = worst.min(super::quality::fast_score_2d(a, b, c));
+        worst >= floor
+    });
+    worst
 }
 
 /// Leximin order on sorted scores: is `a` better than `b`?
@@ -228,103 +505,179 @@ fn leximin_better(a: &[f64], b: &[f64]) -> bool {
     false
 }
 
-/// One boundary or uniform cell as the minimize stage sees it.
-struct CellWork {
-    entity: Entity,
-    key: CellKey,
-    samples: SmallVec<[GridSample; 8]>,
-    /// For each polygon edge that changes sign, the index (in the work list) of the neighbour.
-    neighbors: SmallVec<[Option<usize>; 8]>,
-    boundary: bool,
+/// The candidate (the current point first) whose triangles are best in leximin order.
+fn slide(
+    curve: &Curve,
+    segments: &[u32],
+    samples: &[GridSample],
+    m: DVec3,
+    across_edges: &[Option<DVec3>],
+    sees: fn(&[GridSample], DVec3) -> bool,
+) -> DVec3 {
+    let mut best = (minimizer_scores(samples, m, across_edges), m);
+    // A candidate whose worst triangle is clearly below the best's worst loses at once.
+    // (The margin covers the error of the polynomial scores against the exact test.)
+    let floor_of = |scores: &[f64]| {
+        scores
+            .first()
+            .map_or(f64::NEG_INFINITY, |w| w - SCORE_MARGIN)
+    };
+    let mut floor = ScoreFloor::new(floor_of(&best.0));
+    let consider = |c: DVec3| {
+        let mut passes = true;
+        for_minimizer_triangles(samples, c, across_edges, |a, b, c| {
+            passes = floor.passes(a, b, c);
+            passes
+        });
+        if !passes || !sees(samples, c) {
+            return;
+        }
+        let scores = minimizer_scores(samples, c, across_edges);
+        if leximin_better(&scores, &best.0) {
+            floor = ScoreFloor::new(floor_of(&scores));
+            best = (scores, c);
+        }
+    };
+    for_slide_candidates(curve, segments, consider);
+    best.1
+}
+
+/// For a cell that sees no curve point: every point is a candidate, and leximin order prefers
+/// the fewest inverted triangles, then the best angles.
+fn sees_anything(_: &[GridSample], _: DVec3) -> bool {
+    true
+}
+
+/// The first choice of a cell and what it may do next.
+#[derive(Clone, Copy, Debug)]
+struct Choice {
+    m: DVec3,
+    sight: Sight,
+    /// On a sharp corner of the curve: stays unless a triangle inverts.
+    corner: bool,
 }
 
 /// Computes every leaf's minimizer and spawns it.
 pub fn minimize_quadtree(world: &mut World) {
+    QuadCells::refresh(world);
+    let repair = world
+        .resource::<crate::resources::Settings>()
+        .0
+        .extra_minimizers;
     let domain = *world.resource::<Domain>();
     let curve = world.resource::<CurveInput>().0.clone();
     let results: Vec<(Entity, CellKey, DVec3, bool, bool)> = {
-        let world: &World = world;
-        let grid = GridView::new(world);
-        let index = world.resource::<crate::resources::CellIndex>();
-        let mut query = world.try_query::<(Entity, &Cell, &BoundaryPiece)>().unwrap();
-        let cells: Vec<_> = query.iter(world).collect();
-        let position_of: rustc_hash::FxHashMap<Entity, usize> =
-            cells.iter().enumerate().map(|(i, c)| (c.0, i)).collect();
-        let work: Vec<CellWork> = cells
+        let grid = world.resource::<GridTable>();
+        let cells = &world.resource::<QuadCells>().cells;
+        // First choice: a sharp corner of the curve in the cell, or the projection with its
+        // fallbacks, then Fig. 6.
+        let first: Vec<Choice> = cells
             .par_iter()
-            .map(|&(entity, cell, _)| {
-                let polygon = cell_polygon(cell.key, |k| grid.contains(k));
-                let samples: SmallVec<[GridSample; 8]> =
-                    polygon.iter().map(|v| grid.get(v.key).unwrap()).collect();
-                let n = samples.len();
-                let neighbors = (0..n)
-                    .map(|k| {
-                        let (a, b) = (&samples[k], &samples[(k + 1) % n]);
-                        if a.sign.is_zero() || b.sign.is_zero() || a.sign == b.sign {
-                            return None;
-                        }
-                        let point = super::quad::across(cell.key, polygon[k].side, a.key, b.key)?;
-                        let (_, e) = index.leaf_at(point, cell.key.level)?;
-                        position_of.get(&e).copied()
-                    })
-                    .collect();
-                let boundary = classify(&samples) == CellClass::Boundary;
-                CellWork {
-                    entity,
-                    key: cell.key,
-                    samples,
-                    neighbors,
-                    boundary,
+            .map(|c| {
+                let center = domain.cell_center(c.key);
+                if c.class != CellClass::Boundary {
+                    return Choice {
+                        m: center,
+                        sight: Sight::Strict,
+                        corner: false,
+                    };
                 }
-            })
-            .collect();
-        // First choice: projection with its fallbacks, then Fig. 6.
-        let mut chosen: Vec<(DVec3, bool)> = work
-            .par_iter()
-            .zip(&cells)
-            .map(|(w, &(_, _, piece))| {
-                let center = domain.cell_center(w.key);
-                if !w.boundary {
-                    return (center, true);
+                let samples = c.samples(grid);
+                let (lo, hi) = domain.cell_box(c.key);
+                if let Some(m) = corner_minimizer(&curve, lo, hi, &c.primitives, &samples) {
+                    return Choice {
+                        m,
+                        sight: Sight::Strict,
+                        corner: true,
+                    };
                 }
-                let (m, ok) = boundary_minimizer(&curve, center, domain.cell_size(w.key), &piece.primitives, &w.samples);
-                if ok {
-                    (balance_along_curve(&curve, &piece.primitives, &w.samples, m), true)
+                let (m, sight) = boundary_minimizer(
+                    &curve,
+                    center,
+                    domain.cell_size(c.key),
+                    &c.primitives,
+                    &samples,
+                );
+                let m = if sight == Sight::Strict {
+                    balance_along_curve(&curve, &c.primitives, &samples, m)
                 } else {
-                    (m, false)
+                    m
+                };
+                Choice {
+                    m,
+                    sight,
+                    corner: false,
                 }
             })
             .collect();
+        let corner_of = |i: usize| first[i].corner.then_some(first[i].m);
+        let mut chosen: Vec<DVec3> = first.iter().map(|c| c.m).collect();
         // Then slide each boundary minimizer along the curve to the candidate whose triangles
-        // have the best angles, given the neighbours' current choices.
+        // have the best angles, given the neighbours' current choices. A cell whose inputs (its
+        // point and its neighbours') did not change in the last sweep keeps its choice.
+        let mut changed = vec![true; cells.len()];
         for _ in 0..SLIDE_SWEEPS {
             let current = &chosen;
-            let next: Vec<(DVec3, bool)> = work
+            let next: Vec<DVec3> = cells
                 .par_iter()
-                .zip(&cells)
                 .enumerate()
-                .map(|(i, (w, &(_, _, piece)))| {
-                    let (m, ok) = current[i];
-                    if !w.boundary || !ok {
-                        return (m, ok);
+                .map(|(i, c)| {
+                    let m = current[i];
+                    let choice = first[i];
+                    if c.class != CellClass::Boundary || (choice.sight == Sight::Blind && !repair) {
+                        return m;
                     }
+                    let n = c.len as usize;
+                    if !changed[i] && (0..n).all(|k| c.across(k).is_none_or(|j| !changed[j])) {
+                        return m;
+                    }
+                    let samples = c.samples(grid);
                     let across: SmallVec<[Option<DVec3>; 8]> =
-                        w.neighbors.iter().map(|n| n.map(|j| current[j].0)).collect();
-                    let mut best = (minimizer_scores(&w.samples, m, &across), m);
-                    for c in slide_candidates(&curve, &piece.primitives, &w.samples, m) {
-                        let scores = minimizer_scores(&w.samples, c, &across);
-                        if leximin_better(&scores, &best.0) {
-                            best = (scores, c);
-                        }
+                        (0..n).map(|k| c.across(k).map(|j| current[j])).collect();
+                    // A corner stays unless the neighbours' choices invert a triangle of it.
+                    if let Some(corner) = corner_of(i)
+                        && minimizer_worst(&samples, corner, &across, -179.0) > -180.0
+                    {
+                        return corner;
                     }
-                    (best.1, true)
+                    let sees = match choice.sight {
+                        Sight::Strict => in_kernel,
+                        Sight::Fan => in_fan_kernel,
+                        Sight::Blind => sees_anything,
+                    };
+                    slide(&curve, &c.primitives, &samples, m, &across, sees)
                 })
                 .collect();
+            changed = next.iter().zip(&chosen).map(|(a, b)| a != b).collect();
             chosen = next;
         }
-        work.iter()
-            .zip(chosen)
-            .map(|(w, (m, ok))| (w.entity, w.key, m, w.boundary, ok))
+        // A cell that could only see its coned edges is kept when its other triangles came
+        // out positive too. With extra minimizers, the extra-minimizer stage repairs (or has
+        // refined) every cell whose triangles are not all positive.
+        cells
+            .par_iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let ok = match first[i].sight {
+                    Sight::Strict => true,
+                    _ if repair => true,
+                    Sight::Blind => false,
+                    Sight::Fan => {
+                        let samples = c.samples(grid);
+                        let n = c.len as usize;
+                        let across: SmallVec<[Option<DVec3>; 8]> =
+                            (0..n).map(|k| c.across(k).map(|j| chosen[j])).collect();
+                        minimizer_worst(&samples, chosen[i], &across, -179.0) > -180.0
+                    }
+                };
+                (
+                    c.entity,
+                    c.key,
+                    chosen[i],
+                    c.class == CellClass::Boundary,
+                    ok,
+                )
+            })
             .collect()
     };
     spawn_minimizers(world, &results);
@@ -333,13 +686,10 @@ pub fn minimize_quadtree(world: &mut World) {
 /// Spawns one primary minimizer per cell (replacing any earlier one) and records the cells
 /// whose minimizer could not see the whole cell as refinement requests.
 pub fn spawn_minimizers(world: &mut World, results: &[(Entity, CellKey, DVec3, bool, bool)]) {
-    let old: Vec<Entity> = world.query_filtered::<Entity, With<Minimizer>>().iter(world).collect();
-    for e in old {
-        world.despawn(e);
-    }
+    world.despawn_all::<With<Minimizer>>();
     let first = world.resource::<VertexCount>().0;
     let batch: Vec<(Minimizer, Position, VertexId)> = results
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(i, &(cell, _, position, on_boundary, _))| {
             (
@@ -354,13 +704,142 @@ pub fn spawn_minimizers(world: &mut World, results: &[(Entity, CellKey, DVec3, b
         })
         .collect();
     let entities: Vec<Entity> = world.spawn_batch(batch).collect();
-    for (&(cell, _, _, _, _), minimizer) in results.iter().zip(entities) {
-        world.entity_mut(cell).insert(CellMinimizers {
-            primary: minimizer,
-            extra: None,
-        });
-    }
+    world.insert_batch(
+        results
+            .iter()
+            .zip(entities)
+            .map(|(&(cell, _, _, _, _), minimizer)| {
+                (
+                    cell,
+                    CellMinimizers {
+                        primary: minimizer,
+                        extra: None,
+                    },
+                )
+            }),
+    );
     world.resource_mut::<VertexCount>().0 = first + results.len() as u32;
     let failed: Vec<CellKey> = results.iter().filter(|r| !r.4).map(|r| r.1).collect();
     world.resource_mut::<RefineRequests>().0.extend(failed);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::components::GridKey;
+    use crate::geometry::curve::Sampling;
+    use glam::DVec2;
+
+    const SAMPLING: Sampling = Sampling {
+        max_turn_deg: 10.0,
+        chord_error: 1e-3,
+    };
+
+    fn sample(x: f64, y: f64, sign: Sign) -> GridSample {
+        GridSample {
+            key: GridKey(0),
+            position: DVec3::new(x, y, 0.0),
+            sign,
+            vertex: 0,
+        }
+    }
+
+    /// The unit square's corner (1, 1) in the cell [0.9, 1.1]².
+    fn corner_cell() -> (Curve, Vec<u32>, Vec<GridSample>) {
+        let square = vec![DVec2::ZERO, DVec2::X, DVec2::ONE, DVec2::Y];
+        let curve = Curve::new(vec![square], SAMPLING).unwrap();
+        let samples = vec![
+            sample(0.9, 0.9, Sign::Inside),
+            sample(1.1, 0.9, Sign::Outside),
+            sample(1.1, 1.1, Sign::Outside),
+            sample(0.9, 1.1, Sign::Outside),
+        ];
+        (curve, vec![1, 2], samples)
+    }
+
+    #[test]
+    fn a_sharp_corner_in_the_cell_becomes_the_minimizer() {
+        let (curve, segments, samples) = corner_cell();
+        let (lo, hi) = (DVec3::new(0.9, 0.9, 0.0), DVec3::new(1.1, 1.1, 0.0));
+        let m = corner_minimizer(&curve, lo, hi, &segments, &samples);
+        assert_eq!(m, Some(DVec3::new(1.0, 1.0, 0.0)));
+        // The projection of the centre would have been the same point here; off-centre, the
+        // corner still wins over the projection.
+        let (lo, hi) = (
+            DVec3::new(0.92, 0.85, 0.0),
+            DVec3::new(1.12, 1.05 + 0.02, 0.0),
+        );
+        let shifted: Vec<GridSample> = [(0.92, 0.85), (1.12, 0.85), (1.12, 1.07), (0.92, 1.07)]
+            .iter()
+            .zip([Sign::Inside, Sign::Outside, Sign::Outside, Sign::Outside])
+            .map(|(&(x, y), s)| sample(x, y, s))
+            .collect();
+        assert_eq!(
+            corner_minimizer(&curve, lo, hi, &segments, &shifted),
+            Some(DVec3::new(1.0, 1.0, 0.0))
+        );
+    }
+
+    #[test]
+    fn no_corner_minimizer_too_close_to_the_polygon_outside_the_cell_or_on_a_smooth_curve() {
+        let (curve, segments, mut samples) = corner_cell();
+        let (lo, hi) = (DVec3::new(0.9, 0.9, 0.0), DVec3::new(1.1, 1.1, 0.0));
+        // A grid point snapped 0.015 from the corner (less than a tenth of the side, 0.02).
+        samples[2] = sample(1.0, 1.015, Sign::OnBoundary);
+        assert!(in_kernel(&samples, DVec3::new(1.0, 1.0, 0.0)));
+        assert_eq!(corner_minimizer(&curve, lo, hi, &segments, &samples), None);
+        // The corner outside the cell's box.
+        let (_, _, samples) = corner_cell();
+        let (lo, hi) = (DVec3::new(0.8, 0.8, 0.0), DVec3::new(0.99, 0.99, 0.0));
+        assert_eq!(corner_minimizer(&curve, lo, hi, &segments, &samples), None);
+        // A 64-gon turns 5.6° at each vertex: no corner.
+        let ring: Vec<DVec2> = (0..64)
+            .map(|i| {
+                let t = i as f64 / 64.0 * std::f64::consts::TAU;
+                DVec2::new(t.cos(), t.sin())
+            })
+            .collect();
+        let circle = Curve::new(vec![ring], SAMPLING).unwrap();
+        let p = circle.points[0];
+        let samples: Vec<GridSample> = [(-0.1, -0.1), (0.1, -0.1), (0.1, 0.1), (-0.1, 0.1)]
+            .iter()
+            .zip([Sign::Inside, Sign::Outside, Sign::Outside, Sign::Inside])
+            .map(|(&(x, y), s)| sample(p.x + x, p.y + y, s))
+            .collect();
+        let (lo, hi) = (
+            (p - DVec2::splat(0.1)).extend(0.0),
+            (p + DVec2::splat(0.1)).extend(0.0),
+        );
+        assert_eq!(corner_minimizer(&circle, lo, hi, &[63, 0], &samples), None);
+    }
+
+    #[test]
+    fn the_mesh_boundary_keeps_the_corners_of_a_polygon() {
+        // A square turned by 20°, so that no corner falls on a grid line.
+        let turn = 20f64.to_radians();
+        let corners: Vec<DVec2> = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+            .iter()
+            .map(|&(x, y)| DVec2::from_angle(turn).rotate(DVec2::new(x, y)))
+            .collect();
+        let contour = crate::Contour::polygon(&corners);
+        let options = crate::Options {
+            region: crate::RegionSelection::Both,
+            max_level: 6,
+            ..Default::default()
+        };
+        let result = crate::tri::mesh_contours(&[contour], &options).unwrap();
+        result.check().assert_valid();
+        let kept = corners
+            .iter()
+            .filter(|c| {
+                result
+                    .mesh
+                    .vertices
+                    .iter()
+                    .any(|v| (v.truncate() - **c).length() < 1e-12)
+            })
+            .count();
+        assert_eq!(kept, 4, "every corner is a mesh vertex");
+        assert!(result.hausdorff_rel() < 1e-9, "{}", result.hausdorff_rel());
+    }
 }

@@ -68,7 +68,9 @@ pub fn across(key: CellKey, side: Side, from: GridKey, to: GridKey) -> Option<[u
         Side::Top => Some([along_x, y + s, 0]),
         Side::Left => x.checked_sub(1).map(|xx| [xx, along_y, 0]),
     }
-    .filter(|p| p[0] < crate::components::keys::ROOT_UNITS && p[1] < crate::components::keys::ROOT_UNITS)
+    .filter(|p| {
+        p[0] < crate::components::keys::ROOT_UNITS && p[1] < crate::components::keys::ROOT_UNITS
+    })
 }
 
 #[cfg(test)]
@@ -93,8 +95,21 @@ mod tests {
     fn across_finds_the_neighbour_side() {
         let cell = CellKey::ROOT.children(2).nth(3).unwrap();
         let s = cell.size();
-        let p = across(cell, Side::Left, GridKey::new([s, 2 * s, 0]), GridKey::new([s, s, 0]));
+        let p = across(
+            cell,
+            Side::Left,
+            GridKey::new([s, 2 * s, 0]),
+            GridKey::new([s, s, 0]),
+        );
         assert_eq!(p, Some([s - 1, s, 0]));
-        assert_eq!(across(cell, Side::Right, GridKey::new([2 * s, s, 0]), GridKey::new([2 * s, 2 * s, 0])), None);
+        assert_eq!(
+            across(
+                cell,
+                Side::Right,
+                GridKey::new([2 * s, s, 0]),
+                GridKey::new([2 * s, 2 * s, 0])
+            ),
+            None
+        );
     }
 }

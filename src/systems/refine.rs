@@ -7,9 +7,15 @@ use bevy_ecs::prelude::*;
 use rayon::prelude::*;
 use smallvec::SmallVec;
 
-use crate::components::{BoundaryPiece, Cell, CellKey};
+use crate::components::{BoundaryPiece, Cell, CellKey, CellMinimizers};
 use crate::geometry::Boundary;
 use crate::resources::{CellIndex, CurveInput, Domain, InputBoundary, RefineRequests, Settings};
+
+/// The minimizer link a cell has until the minimize stage gives it its minimizers.
+pub const PENDING_MINIMIZERS: CellMinimizers = CellMinimizers {
+    primary: Entity::PLACEHOLDER,
+    extra: None,
+};
 
 /// Spawns the root cell with every boundary primitive, if the tree is empty.
 pub fn ensure_root(world: &mut World) {
@@ -20,12 +26,18 @@ pub fn ensure_root(world: &mut World) {
     let piece = BoundaryPiece {
         primitives: (0..count).collect(),
     };
-    let entity = world.spawn((Cell { key: CellKey::ROOT }, piece)).id();
-    world.resource_mut::<CellIndex>().0.insert(CellKey::ROOT, entity);
+    let entity = world
+        .spawn((Cell { key: CellKey::ROOT }, piece, PENDING_MINIMIZERS))
+        .id();
+    world
+        .resource_mut::<CellIndex>()
+        .0
+        .insert(CellKey::ROOT, entity);
 }
 
 /// Splits each given leaf into its children, which inherit the primitives that meet them.
-/// Returns the new leaves.
+/// Returns the new leaves. Cells are spawned with the [`PENDING_MINIMIZERS`] link, which the
+/// minimize stage overwrites in place (no archetype move for every cell).
 pub fn split_leaves(world: &mut World, leaves: &[Entity]) -> Vec<(Entity, CellKey)> {
     let domain = *world.resource::<Domain>();
     let boundary = world.resource::<InputBoundary>().0.clone();
@@ -33,10 +45,14 @@ pub fn split_leaves(world: &mut World, leaves: &[Entity]) -> Vec<(Entity, CellKe
         .iter()
         .map(|&e| {
             let entity = world.entity(e);
-            (e, entity.get::<Cell>().unwrap().key, entity.get::<BoundaryPiece>().unwrap())
+            (
+                e,
+                entity.get::<Cell>().unwrap().key,
+                entity.get::<BoundaryPiece>().unwrap(),
+            )
         })
         .collect();
-    let children: Vec<(Cell, BoundaryPiece)> = parents
+    let children: Vec<(Cell, BoundaryPiece, CellMinimizers)> = parents
         .par_iter()
         .flat_map_iter(|&(_, key, piece)| {
             let boundary = &boundary;
@@ -44,8 +60,14 @@ pub fn split_leaves(world: &mut World, leaves: &[Entity]) -> Vec<(Entity, CellKe
                 (
                     Cell { key: child },
                     BoundaryPiece {
-                        primitives: primitives_in(boundary.as_ref(), &domain, child, &piece.primitives),
+                        primitives: primitives_in(
+                            boundary.as_ref(),
+                            &domain,
+                            child,
+                            &piece.primitives,
+                        ),
                     },
+                    PENDING_MINIMIZERS,
                 )
             })
         })
@@ -55,7 +77,7 @@ pub fn split_leaves(world: &mut World, leaves: &[Entity]) -> Vec<(Entity, CellKe
         world.despawn(entity);
         world.resource_mut::<CellIndex>().0.remove(&key);
     }
-    let keys: Vec<CellKey> = children.iter().map(|(c, _)| c.key).collect();
+    let keys: Vec<CellKey> = children.iter().map(|(c, _, _)| c.key).collect();
     let entities: Vec<Entity> = world.spawn_batch(children).collect();
     let mut index = world.resource_mut::<CellIndex>();
     index.0.reserve(keys.len());
@@ -93,7 +115,10 @@ pub fn refine_with(world: &mut World, crowded: impl Fn(CellKey, &[u32]) -> bool 
     let requests = std::mem::take(&mut world.resource_mut::<RefineRequests>().0);
     if !requests.is_empty() {
         let index = world.resource::<CellIndex>();
-        let mut entities: Vec<Entity> = requests.iter().filter_map(|k| index.0.get(k).copied()).collect();
+        let mut entities: Vec<Entity> = requests
+            .iter()
+            .filter_map(|k| index.0.get(k).copied())
+            .collect();
         entities.sort_unstable();
         entities.dedup();
         split_leaves(world, &entities);
@@ -118,32 +143,88 @@ pub fn refine_with(world: &mut World, crowded: impl Fn(CellKey, &[u32]) -> bool 
     }
 }
 
+/// How many levels beyond `max_level` topology refinement (two pieces of curve near one cell)
+/// may go: the paper requires it to keep the input's topology, and a cap keeps curves that
+/// touch from refining forever (the same rule as the octree's).
+pub const TOPOLOGY_EXTRA_LEVELS: u8 = 6;
+
 /// The quadtree rule (paper §3.1): a cell is crowded when it is larger than s(i) of a curve
-/// sample i inside it, or when it meets more than one curve, or one curve more than once (a
-/// narrow region). Also split below `min_level`, and never beyond `max_level`.
+/// sample i inside it, or when the curve near it (within half a cell, the reach of the adjust
+/// stage's snapping and pushing) forms more than one piece: two curves, or one curve passing
+/// twice (a narrow region). Also split below `min_level`; the size rule stops at `max_level`,
+/// the topology rule [`TOPOLOGY_EXTRA_LEVELS`] later.
 pub fn refine_quadtree(world: &mut World) {
     let settings = world.resource::<Settings>().0.clone();
     let domain = *world.resource::<Domain>();
     let curve = world.resource::<CurveInput>().0.clone();
     let min_level = settings.min_level.max(2);
+    let topology_limit = settings
+        .max_level
+        .saturating_add(TOPOLOGY_EXTRA_LEVELS)
+        .min(crate::options::LEVEL_LIMIT);
     refine_with(world, |key, segments| {
         if key.level < min_level {
             return true;
         }
-        if key.level >= settings.max_level || segments.is_empty() {
+        if segments.is_empty() || key.level >= topology_limit {
             return false;
         }
         let size = domain.cell_size(key);
         let (lo, hi) = domain.cell_box(key);
         let (lo, hi) = (lo.truncate(), hi.truncate());
-        let crowded_sample = segments.iter().any(|&s| {
-            curve.segments[s as usize].iter().any(|&i| {
-                let p = curve.points[i as usize];
-                p.cmpge(lo).all() && p.cmple(hi).all() && size > curve.spacing[i as usize]
-            })
-        });
-        crowded_sample || curve_pieces(&curve, segments) > 1
+        let crowded_sample = key.level < settings.max_level
+            && segments.iter().any(|&s| {
+                curve.segments[s as usize].iter().any(|&i| {
+                    let p = curve.points[i as usize];
+                    p.cmpge(lo).all() && p.cmple(hi).all() && size > curve.spacing[i as usize]
+                })
+            });
+        let pad = glam::DVec2::splat(size * 1e-6);
+        if crowded_sample || curve_pieces_in_box(&curve, segments, lo - pad, hi + pad) > 1 {
+            return true;
+        }
+        // Grid points move by up to half their cell towards the curve: two pieces within
+        // half a cell of this one can both pull on its corners.
+        let reach = glam::DVec2::splat(size * 0.5);
+        let mut near = Vec::new();
+        curve.segments_in_box(lo - reach, hi + reach, &mut near);
+        curve_pieces_in_box(&curve, &near, lo - reach, hi + reach) > 1
     });
+}
+
+/// Number of separate pieces of the curve inside the box [lo, hi], given the segments that
+/// meet it: runs of consecutive segments of one loop, broken where the point joining two of
+/// them lies outside the box (the curve leaves and comes back: at a corner just outside a
+/// cell, two segments in a row cross it twice).
+pub fn curve_pieces_in_box(
+    curve: &crate::geometry::curve::Curve,
+    segments: &[u32],
+    lo: glam::DVec2,
+    hi: glam::DVec2,
+) -> usize {
+    let mut sorted: SmallVec<[u32; 16]> = segments.iter().copied().collect();
+    sorted.sort_unstable();
+    sorted.dedup();
+    let inside = |p: glam::DVec2| p.cmpge(lo).all() && p.cmple(hi).all();
+    let mut pieces = 0;
+    let mut i = 0;
+    while i < sorted.len() {
+        let loop_id = curve.segment_loop[sorted[i] as usize];
+        let mut starts = 0;
+        let mut j = i;
+        while j < sorted.len() && curve.segment_loop[sorted[j] as usize] == loop_id {
+            let s = sorted[j];
+            let before = curve.previous_segment(s);
+            let joined = sorted.binary_search(&before).is_ok()
+                && inside(curve.points[curve.segments[s as usize][0] as usize]);
+            starts += usize::from(!joined);
+            j += 1;
+        }
+        // A whole loop inside the box has no start.
+        pieces += starts.max(1);
+        i = j;
+    }
+    pieces
 }
 
 /// Number of separate pieces of curve among `segments` (sorted or not): runs of consecutive
@@ -172,4 +253,67 @@ pub fn curve_pieces(curve: &crate::geometry::curve::Curve, segments: &[u32]) -> 
         i = j + 1;
     }
     pieces
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two circles 0.02 apart meshed with cells of 0.047: without the half-cell reach of the
+    /// topology rule a grid point between them snapped onto one circle and pinched both
+    /// interiors together.
+    #[test]
+    fn close_curves_are_separated_beyond_the_size_limit() {
+        let options = crate::Options {
+            region: crate::RegionSelection::Both,
+            max_level: 7,
+            ..Default::default()
+        };
+        for gap in [0.02, 0.01] {
+            let result =
+                crate::tri::mesh_contours(&crate::shapes::two_circles(gap), &options).unwrap();
+            result.check().assert_valid();
+        }
+    }
+
+    #[test]
+    fn pieces_count_runs_of_consecutive_segments() {
+        let square = |at: glam::DVec2| {
+            vec![
+                at,
+                at + glam::DVec2::X,
+                at + glam::DVec2::ONE,
+                at + glam::DVec2::Y,
+            ]
+        };
+        let sampling = crate::geometry::curve::Sampling {
+            max_turn_deg: 10.0,
+            chord_error: 1e-3,
+        };
+        let curve = crate::Curve::new(
+            vec![square(glam::DVec2::ZERO), square(glam::DVec2::splat(3.0))],
+            sampling,
+        )
+        .unwrap();
+        assert_eq!(curve_pieces(&curve, &[0, 1]), 1);
+        assert_eq!(curve_pieces(&curve, &[3, 0]), 1, "the wrap-around joins");
+        assert_eq!(curve_pieces(&curve, &[0, 2]), 2);
+        assert_eq!(curve_pieces(&curve, &[0, 4]), 2, "two loops");
+        // In a box: the corner (1, 0) inside joins segments 0 and 1; outside, it splits them.
+        let (lo, hi) = (glam::DVec2::new(0.5, -0.5), glam::DVec2::new(1.5, 0.5));
+        assert_eq!(curve_pieces_in_box(&curve, &[0, 1], lo, hi), 1);
+        let (lo, hi) = (glam::DVec2::new(0.5, -0.5), glam::DVec2::new(0.99, 0.5));
+        assert_eq!(curve_pieces_in_box(&curve, &[0, 1], lo, hi), 2);
+        let (lo, hi) = (glam::DVec2::splat(-1.0), glam::DVec2::splat(2.0));
+        assert_eq!(
+            curve_pieces_in_box(&curve, &[0, 1, 2, 3], lo, hi),
+            1,
+            "a whole loop"
+        );
+        assert_eq!(
+            curve_pieces_in_box(&curve, &[3, 0], lo, hi),
+            1,
+            "the wrap-around joins"
+        );
+    }
 }

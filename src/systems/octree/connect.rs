@@ -86,7 +86,13 @@ struct Vtx {
 
 /// Appends the tet with its vertices ordered so that the reference tet is positive.
 fn push_tet(out: &mut Vec<([u32; 4], Region)>, mut v: [Vtx; 4], region: Region) {
-    if orient3(v[0].reference, v[1].reference, v[2].reference, v[3].reference) < 0.0 {
+    if orient3(
+        v[0].reference,
+        v[1].reference,
+        v[2].reference,
+        v[3].reference,
+    ) < 0.0
+    {
         v.swap(0, 1);
     }
     out.push((v.map(|x| x.id), region));
@@ -116,12 +122,20 @@ pub fn connect_octree(world: &mut World) {
         let cells: Vec<_> = query.iter(world).collect();
         let minimizer = |e: Entity| {
             let entity = world.entity(e);
-            (entity.get::<Position>().unwrap().0, entity.get::<VertexId>().unwrap().0)
+            (
+                entity.get::<Position>().unwrap().0,
+                entity.get::<VertexId>().unwrap().0,
+            )
         };
         // Every cell's class once: faces look at both sides.
         let classes: rustc_hash::FxHashMap<CellKey, CellClass> = cells
             .par_iter()
-            .map(|(cell, _)| (cell.key, classify_signs(cell_samples(&grid, cell.key).iter().map(|s| s.sign))))
+            .map(|(cell, _)| {
+                (
+                    cell.key,
+                    classify_signs(cell_samples(&grid, cell.key).iter().map(|s| s.sign)),
+                )
+            })
             .collect();
         let class_of = |key: CellKey| classes[&key];
         let outputs: Vec<CellOutput> = cells
@@ -145,7 +159,11 @@ pub fn connect_octree(world: &mut World) {
                         None => {
                             let (lo, hi) = domain.cell_box(cell.key);
                             let mut centre = (lo + hi) * 0.5;
-                            centre[side.axis] = if side.positive { hi[side.axis] } else { lo[side.axis] };
+                            centre[side.axis] = if side.positive {
+                                hi[side.axis]
+                            } else {
+                                lo[side.axis]
+                            };
                             let id = NEW | out.new_vertices.len() as u32;
                             out.new_vertices.push(centre);
                             (
@@ -161,7 +179,8 @@ pub fn connect_octree(world: &mut World) {
                             let Some((key, entity)) = index.leaf_at(point, cell.key.level) else {
                                 continue;
                             };
-                            let emit = key.level < cell.key.level || (key.level == cell.key.level && cell.key < key);
+                            let emit = key.level < cell.key.level
+                                || (key.level == cell.key.level && cell.key < key);
                             if !emit {
                                 continue;
                             }
@@ -177,10 +196,11 @@ pub fn connect_octree(world: &mut World) {
                             )
                         }
                     };
-                    let polygon: SmallVec<[GridSample; 8]> = face_polygon(cell.key, side, |k| grid.contains(k))
-                        .iter()
-                        .map(|&k| grid.get(k).unwrap())
-                        .collect();
+                    let polygon: SmallVec<[GridSample; 8]> =
+                        face_polygon(cell.key, side, |k| grid.contains(k))
+                            .iter()
+                            .map(|&k| grid.get(k).unwrap())
+                            .collect();
                     let n = polygon.len();
                     let vtx = |s: &GridSample| Vtx {
                         id: s.vertex,
@@ -188,13 +208,18 @@ pub fn connect_octree(world: &mut World) {
                         reference: domain.position(s.key),
                     };
                     let all_snapped = polygon.iter().all(|s| s.sign.is_zero());
-                    if let (true, CellClass::Uniform(a), CellClass::Uniform(b)) = (all_snapped, my_class, other_class)
+                    if let (true, CellClass::Uniform(a), CellClass::Uniform(b)) =
+                        (all_snapped, my_class, other_class)
                         && a != b
                     {
                         // Split the bipyramid at the face, through a point on the surface.
                         let centroid = polygon.iter().map(|s| s.position).sum::<DVec3>() / n as f64;
                         let on_surface = boundary.closest(centroid).point;
-                        let reference = polygon.iter().map(|s| domain.position(s.key)).sum::<DVec3>() / n as f64;
+                        let reference = polygon
+                            .iter()
+                            .map(|s| domain.position(s.key))
+                            .sum::<DVec3>()
+                            / n as f64;
                         let id = NEW | out.new_vertices.len() as u32;
                         out.new_vertices.push(on_surface);
                         let f = Vtx {
@@ -213,16 +238,24 @@ pub fn connect_octree(world: &mut World) {
                         let (a, b) = (&polygon[k], &polygon[(k + 1) % n]);
                         let region = match (a.sign, b.sign) {
                             (Sign::OnBoundary, Sign::OnBoundary) => match (my_class, other_class) {
-                                (CellClass::Uniform(s), _) | (_, CellClass::Uniform(s)) => region_of(s),
+                                (CellClass::Uniform(s), _) | (_, CellClass::Uniform(s)) => {
+                                    region_of(s)
+                                }
                                 _ => {
-                                    let centroid = (a.position + b.position + me.at + other.at) * 0.25;
-                                    if boundary.is_inside(centroid) { Region::Interior } else { Region::Exterior }
+                                    let centroid =
+                                        (a.position + b.position + me.at + other.at) * 0.25;
+                                    if boundary.is_inside(centroid) {
+                                        Region::Interior
+                                    } else {
+                                        Region::Exterior
+                                    }
                                 }
                             },
                             (Sign::OnBoundary, s) | (s, Sign::OnBoundary) => region_of(s),
                             (s, t) if s == t => region_of(s),
                             _ => {
-                                out.sign_change_edges.push((a.key.min(b.key), a.key.max(b.key)));
+                                out.sign_change_edges
+                                    .push((a.key.min(b.key), a.key.max(b.key)));
                                 continue;
                             }
                         };
@@ -239,14 +272,22 @@ pub fn connect_octree(world: &mut World) {
             offsets.push(total);
             total += o.new_vertices.len() as u32;
         }
-        let mut edges: Vec<(GridKey, GridKey)> = outputs.iter().flat_map(|o| o.sign_change_edges.iter().copied()).collect();
+        let mut edges: Vec<(GridKey, GridKey)> = outputs
+            .iter()
+            .flat_map(|o| o.sign_change_edges.iter().copied())
+            .collect();
         edges.par_sort_unstable();
         edges.dedup();
         let mut tets: Vec<([u32; 4], Region)> = outputs
             .par_iter()
             .zip(&offsets)
             .flat_map_iter(|(o, &offset)| {
-                o.tets.iter().map(move |&(t, r)| (t.map(|v| if v & NEW != 0 { offset + (v & !NEW) } else { v }), r))
+                o.tets.iter().map(move |&(t, r)| {
+                    (
+                        t.map(|v| if v & NEW != 0 { offset + (v & !NEW) } else { v }),
+                        r,
+                    )
+                })
             })
             .collect();
         let pyramids: Vec<([u32; 4], Region)> = edges
@@ -290,7 +331,13 @@ fn sign_change_tets(
     };
     let (sa, sb) = (grid.get(a).unwrap(), grid.get(b).unwrap());
     // The edge is a finest edge: its length gives the level of the smallest cells around it.
-    let length = a.coords().iter().zip(b.coords()).map(|(x, y)| x.abs_diff(y)).max().unwrap_or(1);
+    let length = a
+        .coords()
+        .iter()
+        .zip(b.coords())
+        .map(|(x, y)| x.abs_diff(y))
+        .max()
+        .unwrap_or(1);
     let level_hint = crate::components::keys::MAX_DEPTH - length.trailing_zeros() as u8;
     let mut ring: SmallVec<[(CellKey, Entity); 4]> = SmallVec::new();
     for q in quadrants {
@@ -321,7 +368,10 @@ fn sign_change_tets(
         at: s.position,
         reference: domain.position(s.key),
     };
-    let ends = [(apex(&sa), region_of(sa.sign)), (apex(&sb), region_of(sb.sign))];
+    let ends = [
+        (apex(&sa), region_of(sa.sign)),
+        (apex(&sb), region_of(sb.sign)),
+    ];
     let triangles: SmallVec<[[usize; 3]; 2]> = match base.len() {
         3 => SmallVec::from_slice(&[[0, 1, 2]]),
         4 => {
@@ -332,14 +382,24 @@ fn sign_change_tets(
                     .flat_map(|t| ends.iter().map(move |(p, _)| (t, p)))
                     .map(|(t, p)| {
                         let mut v = [*p, base[t[0]], base[t[1]], base[t[2]]];
-                        if orient3(v[0].reference, v[1].reference, v[2].reference, v[3].reference) < 0.0 {
+                        if orient3(
+                            v[0].reference,
+                            v[1].reference,
+                            v[2].reference,
+                            v[3].reference,
+                        ) < 0.0
+                        {
                             v.swap(0, 1);
                         }
                         dihedral_score(v[0].at, v[1].at, v[2].at, v[3].at)
                     })
                     .fold(f64::INFINITY, f64::min)
             };
-            let best = if score(&options[0]) >= score(&options[1]) { options[0] } else { options[1] };
+            let best = if score(&options[0]) >= score(&options[1]) {
+                options[0]
+            } else {
+                options[1]
+            };
             SmallVec::from_slice(&best)
         }
         _ => return out,
@@ -347,7 +407,13 @@ fn sign_change_tets(
     for (p, region) in ends {
         for t in &triangles {
             let mut v = [p, base[t[0]], base[t[1]], base[t[2]]];
-            if orient3(v[0].reference, v[1].reference, v[2].reference, v[3].reference) < 0.0 {
+            if orient3(
+                v[0].reference,
+                v[1].reference,
+                v[2].reference,
+                v[3].reference,
+            ) < 0.0
+            {
                 v.swap(0, 1);
             }
             out.push((v.map(|x| x.id), region));

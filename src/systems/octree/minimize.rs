@@ -30,7 +30,9 @@ fn crossing(boundary: &dyn Boundary, a: DVec3, b: DVec3, primitives: &[u32]) -> 
     // The closest surface point to the midpoint of the edge is a good enough crossing for a
     // plane through the crossings.
     let mid = (a + b) * 0.5;
-    boundary.closest_among(mid, primitives).map_or(mid, |h| h.point)
+    boundary
+        .closest_among(mid, primitives)
+        .map_or(mid, |h| h.point)
 }
 
 /// The boundary point of a boundary cell, and whether it lies inside the cell.
@@ -83,17 +85,26 @@ pub fn minimize_octree(world: &mut World) {
     let results: Vec<(Entity, CellKey, DVec3, bool, bool)> = {
         let world: &World = world;
         let grid = GridView::new(world);
-        let mut query = world.try_query::<(Entity, &Cell, &BoundaryPiece)>().unwrap();
+        let mut query = world
+            .try_query::<(Entity, &Cell, &BoundaryPiece)>()
+            .unwrap();
         let cells: Vec<_> = query.iter(world).collect();
         cells
             .par_iter()
             .map(|&(entity, cell, piece)| {
                 let class = classify_signs(cell_samples(&grid, cell.key).iter().map(|s| s.sign));
                 match class {
-                    CellClass::Uniform(_) => (entity, cell.key, domain.cell_center(cell.key), false, true),
+                    CellClass::Uniform(_) => {
+                        (entity, cell.key, domain.cell_center(cell.key), false, true)
+                    }
                     CellClass::Boundary => {
-                        let (m, ok) =
-                            boundary_minimizer(boundary.as_ref(), &domain, cell.key, &piece.primitives, &grid);
+                        let (m, ok) = boundary_minimizer(
+                            boundary.as_ref(),
+                            &domain,
+                            cell.key,
+                            &piece.primitives,
+                            &grid,
+                        );
                         (entity, cell.key, m, true, ok)
                     }
                 }

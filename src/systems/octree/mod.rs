@@ -25,12 +25,30 @@ pub struct Side {
 impl Side {
     /// All six sides.
     pub const ALL: [Side; 6] = [
-        Side { axis: 0, positive: false },
-        Side { axis: 0, positive: true },
-        Side { axis: 1, positive: false },
-        Side { axis: 1, positive: true },
-        Side { axis: 2, positive: false },
-        Side { axis: 2, positive: true },
+        Side {
+            axis: 0,
+            positive: false,
+        },
+        Side {
+            axis: 0,
+            positive: true,
+        },
+        Side {
+            axis: 1,
+            positive: false,
+        },
+        Side {
+            axis: 1,
+            positive: true,
+        },
+        Side {
+            axis: 2,
+            positive: false,
+        },
+        Side {
+            axis: 2,
+            positive: true,
+        },
     ];
 
     /// Unit outward normal.
@@ -43,7 +61,11 @@ impl Side {
 
 /// The vertices of a cell's side, in cyclic order (counter-clockwise seen from outside the
 /// cell): its four corners with the midpoints of its edges inserted where they are grid points.
-pub fn face_polygon(key: CellKey, side: Side, is_grid_point: impl Fn(GridKey) -> bool) -> SmallVec<[GridKey; 8]> {
+pub fn face_polygon(
+    key: CellKey,
+    side: Side,
+    is_grid_point: impl Fn(GridKey) -> bool,
+) -> SmallVec<[GridKey; 8]> {
     let (a, b, c) = (side.axis, (side.axis + 1) % 3, (side.axis + 2) % 3);
     let s = key.size();
     let h = s / 2;
@@ -57,7 +79,16 @@ pub fn face_polygon(key: CellKey, side: Side, is_grid_point: impl Fn(GridKey) ->
         GridKey::new(p)
     };
     // Counter-clockwise in the (b, c) plane faces +a.
-    let mut ring: SmallVec<[(u32, u32); 8]> = SmallVec::from_slice(&[(0, 0), (h, 0), (s, 0), (s, h), (s, s), (h, s), (0, s), (0, h)]);
+    let mut ring: SmallVec<[(u32, u32); 8]> = SmallVec::from_slice(&[
+        (0, 0),
+        (h, 0),
+        (s, 0),
+        (s, h),
+        (s, s),
+        (h, s),
+        (0, s),
+        (0, h),
+    ]);
     if !side.positive {
         ring.reverse();
     }
@@ -109,12 +140,24 @@ pub fn edge_quadrants(a: GridKey, b: GridKey) -> Option<(usize, [[u32; 3]; 4])> 
         }
         p
     };
-    Some((axis, [point(false, false), point(true, false), point(true, true), point(false, true)]))
+    Some((
+        axis,
+        [
+            point(false, false),
+            point(true, false),
+            point(true, true),
+            point(false, true),
+        ],
+    ))
 }
 
 /// Exact orientation of a tetrahedron: positive when (b - a, c - a, d - a) is right-handed.
 pub fn orient3(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
-    let coord = |p: DVec3| robust::Coord3D { x: p.x, y: p.y, z: p.z };
+    let coord = |p: DVec3| robust::Coord3D {
+        x: p.x,
+        y: p.y,
+        z: p.z,
+    };
     // robust's orient3d is positive when d lies below the plane of a, b, c (counter-clockwise
     // seen from above), i.e. the opposite of the right-handed volume.
     -robust::orient3d(coord(a), coord(b), coord(c), coord(d))
@@ -145,7 +188,11 @@ mod tests {
     #[test]
     fn face_polygon_faces_outwards() {
         let cell = CellKey::ROOT.children(3).next().unwrap();
-        let domain = crate::resources::Domain { dim: 3, origin: DVec3::ZERO, root_size: 1.0 };
+        let domain = crate::resources::Domain {
+            dim: 3,
+            origin: DVec3::ZERO,
+            root_size: 1.0,
+        };
         for side in Side::ALL {
             let poly = face_polygon(cell, side, |_| false);
             assert_eq!(poly.len(), 4);

@@ -37,12 +37,23 @@ pub fn quality_octree(world: &mut World) {
     let mut mobility = vertex_mobility(world, mesh.vertices.len());
     // Vertices the connect stage added: ghosts on the root box stay, points of split faces lie
     // on the surface.
-    let entity_vertices = world.query::<&crate::components::VertexId>().iter(world).count();
+    let entity_vertices = world
+        .query::<&crate::components::VertexId>()
+        .iter(world)
+        .count();
     let (lo, hi) = world.resource::<crate::resources::Domain>().bounds();
     let eps = (hi - lo).length() * 1e-12;
-    for (m, p) in mobility.iter_mut().zip(&mesh.vertices).skip(entity_vertices) {
+    for (m, p) in mobility
+        .iter_mut()
+        .zip(&mesh.vertices)
+        .skip(entity_vertices)
+    {
         let on_box = (0..3).any(|a| (p[a] - lo[a]).abs() <= eps || (p[a] - hi[a]).abs() <= eps);
-        *m = if on_box { Mobility::Fixed } else { Mobility::OnBoundary };
+        *m = if on_box {
+            Mobility::Fixed
+        } else {
+            Mobility::OnBoundary
+        };
     }
     // Only vertices where the two regions meet must stay on the surface; a surface vertex
     // whose elements are all on one side may move freely, which frees slivers whose four
@@ -76,7 +87,12 @@ pub fn quality_octree(world: &mut World) {
 /// Last resort against inverted tets left by the vertex moves: for each vertex of an inverted
 /// tet, try positions (the centroid of its star, pattern steps) that lower the number of
 /// non-positive tets around it, then raise the worst score. Returns how many remain inverted.
-pub fn untangle(mesh: &mut TetMesh, mobility: &[Mobility], project: impl Fn(glam::DVec3) -> glam::DVec3, sweeps: usize) -> usize {
+pub fn untangle(
+    mesh: &mut TetMesh,
+    mobility: &[Mobility],
+    project: impl Fn(glam::DVec3) -> glam::DVec3,
+    sweeps: usize,
+) -> usize {
     use glam::DVec3;
     let mut stars: Vec<Vec<u32>> = vec![Vec::new(); mesh.vertices.len()];
     for (i, t) in mesh.elements.iter().enumerate() {
@@ -96,7 +112,13 @@ pub fn untangle(mesh: &mut TetMesh, mobility: &[Mobility], project: impl Fn(glam
         let mut bad = 0usize;
         let mut worst = f64::INFINITY;
         for &e in &stars[v as usize] {
-            let p = mesh.elements[e as usize].map(|w| if w == v { at } else { mesh.vertices[w as usize] });
+            let p = mesh.elements[e as usize].map(|w| {
+                if w == v {
+                    at
+                } else {
+                    mesh.vertices[w as usize]
+                }
+            });
             let s = dihedral_score(p[0], p[1], p[2], p[3]);
             if s <= -180.0 {
                 bad += 1;
@@ -142,7 +164,10 @@ pub fn untangle(mesh: &mut TetMesh, mobility: &[Mobility], project: impl Fn(glam
                 .map(|w| mesh.vertices[w as usize])
                 .collect();
             let centroid = others.iter().copied().sum::<DVec3>() / others.len().max(1) as f64;
-            let shortest = others.iter().map(|&p| (p - here).length()).fold(f64::INFINITY, f64::min);
+            let shortest = others
+                .iter()
+                .map(|&p| (p - here).length())
+                .fold(f64::INFINITY, f64::min);
             let mut candidates = vec![centroid, (centroid + here) * 0.5];
             for step in [0.5, 0.25, 0.1] {
                 candidates.extend(directions.iter().map(|d| here + *d * (step * shortest)));

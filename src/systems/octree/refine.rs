@@ -33,10 +33,20 @@ pub fn feature_error(solid: &Solid, lo: DVec3, size: f64) -> f64 {
                 let (mut value, mut gradient) = (0.0, DVec3::ZERO);
                 for (c, &d) in corner.iter().enumerate() {
                     let bit = |axis: usize| (c >> axis & 1) as f64;
-                    let w = |axis: usize| if bit(axis) == 1.0 { t[axis] } else { 1.0 - t[axis] };
+                    let w = |axis: usize| {
+                        if bit(axis) == 1.0 {
+                            t[axis]
+                        } else {
+                            1.0 - t[axis]
+                        }
+                    };
                     let dw = |axis: usize| if bit(axis) == 1.0 { 1.0 } else { -1.0 };
                     value += d * w(0) * w(1) * w(2);
-                    gradient += DVec3::new(dw(0) * w(1) * w(2), w(0) * dw(1) * w(2), w(0) * w(1) * dw(2)) * d;
+                    gradient += DVec3::new(
+                        dw(0) * w(1) * w(2),
+                        w(0) * dw(1) * w(2),
+                        w(0) * w(1) * dw(2),
+                    ) * d;
                 }
                 let gradient = gradient.length() / size;
                 let truth = solid.signed_distance_fast(lo + t * size);
@@ -83,7 +93,9 @@ pub fn disconnected(solid: &Solid, triangles: &[u32]) -> bool {
             if reached[i] {
                 continue;
             }
-            if (0..vertices.len()).any(|j| reached[j] && vertices[i].iter().any(|v| vertices[j].contains(v))) {
+            if (0..vertices.len())
+                .any(|j| reached[j] && vertices[i].iter().any(|v| vertices[j].contains(v)))
+            {
                 reached[i] = true;
                 changed = true;
             }
@@ -115,17 +127,13 @@ pub fn refine_octree(world: &mut World) {
         if triangles.is_empty() {
             return false;
         }
-        let topology_limit = (settings.max_level + TOPOLOGY_EXTRA_LEVELS).min(crate::options::LEVEL_LIMIT);
-        if key.level < topology_limit {
-            // Grid points move by up to half a cell towards the surface, so look half a cell
-            // beyond the cell: two pieces there can both pull on its corners.
-            let (lo, hi) = domain.cell_box(key);
-            let reach = DVec3::splat(domain.cell_size(key) * 0.5);
-            let mut near = Vec::new();
-            solid.index.triangles_in_box(lo - reach, hi + reach, &mut near);
-            if disconnected(&solid, &near) {
-                return true;
-            }
+        let topology_limit =
+            (settings.max_level + TOPOLOGY_EXTRA_LEVELS).min(crate::options::LEVEL_LIMIT);
+        // (Looking a quarter or half cell beyond the cell, where grid points can be pulled
+        // from, separated two spheres 2% apart but made the ellipsoid invalid at level 4 or 5:
+        // measured, and left out until the tets in refined gaps are valid.)
+        if key.level < topology_limit && disconnected(&solid, triangles) {
+            return true;
         }
         if key.level >= settings.max_level {
             return false;
