@@ -94,7 +94,18 @@ fn main() {
             c.problems()
         );
         if let Some(q) = r.quality {
-            println!("    quality: {q:?}");
+            let range = |a: &systems::quality::AngleRange| {
+                format!("[{:.2}, {:.2}] ({} bad)", a.min_deg, a.max_deg, a.outside)
+            };
+            println!(
+                "    quality stage: interior {} -> {}, exterior {} -> {}; {} moved, {} flipped",
+                range(&q.interior_before),
+                range(&q.interior_after),
+                range(&q.exterior_before),
+                range(&q.exterior_after),
+                q.moved,
+                q.flipped
+            );
         }
         let stage_ms: Vec<String> = stages
             .iter()

@@ -11,7 +11,8 @@
 //! Finally every boundary minimizer not on a corner slides along the curve to the point whose
 //! triangles (with the neighbours' current choices) have the best angles.
 //!
-//! A cell that no curve point sees whole (a corner cut off by the curve next to pushed hanging
+//! A cell the curve crosses twice (its sides change more than twice around its polygon) asks
+//! for refinement. A cell that no curve point sees whole (a corner cut off by the curve next to pushed hanging
 //! nodes) gets the curve point with the fewest inverted triangles; with extra minimizers on,
 //! the next stage repairs it (or asks for its refinement), otherwise it is refined at once.
 //!
@@ -73,6 +74,20 @@ pub fn in_kernel(samples: &[GridSample], m: DVec3) -> bool {
 #[inline]
 pub fn is_sign_change(a: &GridSample, b: &GridSample) -> bool {
     !a.sign.is_zero() && !b.sign.is_zero() && a.sign != b.sign
+}
+
+/// How many times the sides change going once around the polygon, snapped points skipped:
+/// 2 for a cell the curve crosses once; more when it crosses twice, which one minimizer cannot
+/// mesh (its boundary vertex would be pinched).
+pub fn side_changes(samples: &[GridSample]) -> usize {
+    let mut signs = samples.iter().map(|s| s.sign).filter(|s| !s.is_zero());
+    let Some(first) = signs.next() else { return 0 };
+    let (mut changes, mut last) = (0, first);
+    for s in signs {
+        changes += usize::from(s != last);
+        last = s;
+    }
+    changes + usize::from(last != first)
 }
 
 /// [`in_kernel`] for the edges that are coned to the minimizer: a sign-change edge has the
@@ -658,18 +673,21 @@ pub fn minimize_quadtree(world: &mut World) {
             .par_iter()
             .enumerate()
             .map(|(i, c)| {
-                let ok = match first[i].sight {
-                    Sight::Strict => true,
-                    _ if repair => true,
-                    Sight::Blind => false,
-                    Sight::Fan => {
-                        let samples = c.samples(grid);
-                        let n = c.len as usize;
-                        let across: SmallVec<[Option<DVec3>; 8]> =
-                            (0..n).map(|k| c.across(k).map(|j| chosen[j])).collect();
-                        minimizer_worst(&samples, chosen[i], &across, -179.0) > -180.0
-                    }
-                };
+                let crossed_twice =
+                    c.class == CellClass::Boundary && side_changes(&c.samples(grid)) > 2;
+                let ok = !crossed_twice
+                    && match first[i].sight {
+                        Sight::Strict => true,
+                        _ if repair => true,
+                        Sight::Blind => false,
+                        Sight::Fan => {
+                            let samples = c.samples(grid);
+                            let n = c.len as usize;
+                            let across: SmallVec<[Option<DVec3>; 8]> =
+                                (0..n).map(|k| c.across(k).map(|j| chosen[j])).collect();
+                            minimizer_worst(&samples, chosen[i], &across, -179.0) > -180.0
+                        }
+                    };
                 (
                     c.entity,
                     c.key,

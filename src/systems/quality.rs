@@ -930,8 +930,8 @@ pub fn flip_triangles(
 
 /// Moves the mobile vertices of the triangles in `seeds` to raise the worst score of their
 /// stars (see [`improve`]); vertices on the curve slide along it and stop at its corners, and
-/// a vertex sitting on a corner stays. Returns the moved vertices and pushes every triangle
-/// whose score changed onto `changed`.
+/// a vertex sitting on a corner stays unless `release_corners`. Returns the moved vertices and
+/// pushes every triangle whose score changed onto `changed`.
 #[allow(clippy::too_many_arguments)]
 pub fn smooth_triangles(
     mesh: &mut TriMesh,
@@ -941,6 +941,7 @@ pub fn smooth_triangles(
     curve: &Curve,
     seeds: &[u32],
     target: f64,
+    release_corners: bool,
     changed: &mut Vec<u32>,
 ) -> Vec<u32> {
     let mut todo: Vec<u32> = seeds
@@ -990,16 +991,27 @@ pub fn smooth_triangles(
         if mobility[v as usize] == Mobility::OnBoundary {
             let hit = curve.closest(here.truncate());
             let [a, b] = curve.segments[hit.segment as usize];
-            let on_corner = [a, b].into_iter().any(|k| {
-                curve.is_corner(k)
-                    && (curve.points[k as usize] - hit.point).length() <= shortest * 1e-9
-            });
-            if on_corner {
+            let at_point =
+                |k: u32| (curve.points[k as usize] - hit.point).length() <= shortest * 1e-9;
+            let on_corner = [a, b]
+                .into_iter()
+                .any(|k| curve.is_corner(k) && at_point(k));
+            if on_corner && !release_corners {
                 continue;
             }
+            // Along the segment both ways; from a corner, also into the segment beyond it.
+            let mut starts: SmallVec<[(u32, f64); 3]> =
+                SmallVec::from_slice(&[(hit.segment, 1.0), (hit.segment, -1.0)]);
+            if on_corner {
+                if at_point(b) {
+                    starts.push((curve.next_segment(hit.segment), 1.0));
+                } else {
+                    starts.push((curve.previous_segment(hit.segment), -1.0));
+                }
+            }
             for step in STEPS {
-                for sign in [1.0, -1.0] {
-                    let (_, p) = curve.walk(hit.segment, hit.point, sign * step * shortest);
+                for &(segment, sign) in &starts {
+                    let (_, p) = curve.walk(segment, hit.point, sign * step * shortest);
                     let at = p.extend(0.0);
                     let s = star_score(mesh, at, best.0 + 1e-9);
                     if s > best.0 + 1e-9 {
@@ -1139,6 +1151,7 @@ pub fn improve_triangles_with_ranges(
             curve,
             &bad,
             target,
+            false,
             &mut changed,
         );
         let moves = m.len();
@@ -1151,6 +1164,50 @@ pub fn improve_triangles_with_ranges(
         if bad.is_empty() || flips + moves == 0 {
             break;
         }
+    }
+    // Angles come before features: where a triangle is still outside the range, the vertices
+    // on sharp corners around it may slide off them.
+    for _ in 0..rounds {
+        let outside: Vec<u32> = bad
+            .iter()
+            .copied()
+            .filter(|&t| scores[t as usize] < 0.0)
+            .collect();
+        if outside.is_empty() {
+            break;
+        }
+        changed.clear();
+        let m = smooth_triangles(
+            mesh,
+            &topology,
+            &mut scores,
+            mobility,
+            curve,
+            &outside,
+            target,
+            true,
+            &mut changed,
+        );
+        if m.is_empty() {
+            break;
+        }
+        moved.extend(m);
+        changed.clear();
+        flipped += flip_triangles(
+            mesh,
+            &mut topology,
+            &mut scores,
+            curve,
+            &on_curve,
+            &bad,
+            target,
+            &mut changed,
+        );
+        bad.extend_from_slice(&changed);
+        touched.extend_from_slice(&changed);
+        bad.sort_unstable();
+        bad.dedup();
+        bad.retain(|&t| scores[t as usize] < target);
     }
     moved.sort_unstable();
     moved.dedup();

@@ -179,52 +179,20 @@ pub fn refine_quadtree(world: &mut World) {
                     p.cmpge(lo).all() && p.cmple(hi).all() && size > curve.spacing[i as usize]
                 })
             });
-        let pad = glam::DVec2::splat(size * 1e-6);
-        if crowded_sample || curve_pieces_in_box(&curve, segments, lo - pad, hi + pad) > 1 {
+        if crowded_sample || curve_pieces(&curve, segments) > 1 {
             return true;
         }
         // Grid points move by up to half their cell towards the curve: two pieces within
         // half a cell of this one can both pull on its corners.
         let reach = glam::DVec2::splat(size * 0.5);
-        let mut near = Vec::new();
-        curve.segments_in_box(lo - reach, hi + reach, &mut near);
-        curve_pieces_in_box(&curve, &near, lo - reach, hi + reach) > 1
-    });
-}
-
-/// Number of separate pieces of the curve inside the box [lo, hi], given the segments that
-/// meet it: runs of consecutive segments of one loop, broken where the point joining two of
-/// them lies outside the box (the curve leaves and comes back: at a corner just outside a
-/// cell, two segments in a row cross it twice).
-pub fn curve_pieces_in_box(
-    curve: &crate::geometry::curve::Curve,
-    segments: &[u32],
-    lo: glam::DVec2,
-    hi: glam::DVec2,
-) -> usize {
-    let mut sorted: SmallVec<[u32; 16]> = segments.iter().copied().collect();
-    sorted.sort_unstable();
-    sorted.dedup();
-    let inside = |p: glam::DVec2| p.cmpge(lo).all() && p.cmple(hi).all();
-    let mut pieces = 0;
-    let mut i = 0;
-    while i < sorted.len() {
-        let loop_id = curve.segment_loop[sorted[i] as usize];
-        let mut starts = 0;
-        let mut j = i;
-        while j < sorted.len() && curve.segment_loop[sorted[j] as usize] == loop_id {
-            let s = sorted[j];
-            let before = curve.previous_segment(s);
-            let joined = sorted.binary_search(&before).is_ok()
-                && inside(curve.points[curve.segments[s as usize][0] as usize]);
-            starts += usize::from(!joined);
-            j += 1;
+        thread_local! {
+            static NEAR: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
         }
-        // A whole loop inside the box has no start.
-        pieces += starts.max(1);
-        i = j;
-    }
-    pieces
+        NEAR.with_borrow_mut(|near| {
+            curve.segments_in_box(lo - reach, hi + reach, near);
+            curve_pieces(&curve, near) > 1
+        })
+    });
 }
 
 /// Number of separate pieces of curve among `segments` (sorted or not): runs of consecutive
@@ -299,21 +267,5 @@ mod tests {
         assert_eq!(curve_pieces(&curve, &[3, 0]), 1, "the wrap-around joins");
         assert_eq!(curve_pieces(&curve, &[0, 2]), 2);
         assert_eq!(curve_pieces(&curve, &[0, 4]), 2, "two loops");
-        // In a box: the corner (1, 0) inside joins segments 0 and 1; outside, it splits them.
-        let (lo, hi) = (glam::DVec2::new(0.5, -0.5), glam::DVec2::new(1.5, 0.5));
-        assert_eq!(curve_pieces_in_box(&curve, &[0, 1], lo, hi), 1);
-        let (lo, hi) = (glam::DVec2::new(0.5, -0.5), glam::DVec2::new(0.99, 0.5));
-        assert_eq!(curve_pieces_in_box(&curve, &[0, 1], lo, hi), 2);
-        let (lo, hi) = (glam::DVec2::splat(-1.0), glam::DVec2::splat(2.0));
-        assert_eq!(
-            curve_pieces_in_box(&curve, &[0, 1, 2, 3], lo, hi),
-            1,
-            "a whole loop"
-        );
-        assert_eq!(
-            curve_pieces_in_box(&curve, &[3, 0], lo, hi),
-            1,
-            "the wrap-around joins"
-        );
     }
 }
