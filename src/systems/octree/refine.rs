@@ -105,9 +105,10 @@ pub fn disconnected(solid: &Solid, triangles: &[u32]) -> bool {
 }
 
 /// How many levels beyond `max_level` topology refinement (two surface pieces in one cell)
-/// may go: the paper requires it to preserve the input's topology, and a cap keeps surfaces
-/// that touch from refining forever.
-pub const TOPOLOGY_EXTRA_LEVELS: u8 = 6;
+/// may go. The paper wants topology preserved at any depth, but 6 extra levels were measured
+/// to leave 17 inverted tets on the bunny's ears (default level 6), so for now it stops at
+/// `max_level` like the other rules (docs/design.md).
+pub const TOPOLOGY_EXTRA_LEVELS: u8 = 0;
 
 /// The octree rule: split below `min_level`; between `min_level` and `max_level`, split a
 /// boundary cell when its ERROR exceeds the tolerance (relative to the bounding-box diagonal)
