@@ -18,6 +18,17 @@ fn main() {
             glam::DVec3::new(-1.0, -0.5, -0.3),
             glam::DVec3::new(1.0, 0.5, 0.3),
         ),
+        Some(b) if b == "rbox" => {
+            let c = shapes::cuboid(
+                glam::DVec3::new(-1.0, -0.5, -0.3),
+                glam::DVec3::new(1.0, 0.5, 0.3),
+            );
+            let m = glam::DMat3::from_euler(glam::EulerRot::XYZ, 0.3, 0.5, 0.7);
+            geometry::surface::Surface {
+                vertices: c.vertices.iter().map(|&v| m * v).collect(),
+                triangles: c.triangles.clone(),
+            }
+        }
         Some(path) => io::read_surface(std::path::Path::new(&path)).unwrap(),
         None => shapes::torus(1.0, 0.35, 128, 64),
     };
@@ -61,7 +72,7 @@ fn main() {
                 .collect();
             k.sort();
             if shown < 10 {
-                println!("{:?} at {:?}", k, pts[0]);
+                println!("{:?} at {:?}", k, pts);
                 shown += 1;
             }
             let mut kk: Vec<String> = k

@@ -13,10 +13,14 @@ use crate::resources::{Domain, InputBoundary, MeshOutput, RefineRequests};
 use crate::systems::quality::QualityOutcome;
 
 /// How many times the 2D pipeline reruns to refine cells where it could not build valid
-/// elements. In 3D, refining such cells was measured to create new bad configurations faster
-/// than it removed old ones (bunny: 1 inverted tet became 88), so the 3D mesher relies on the
-/// quality stage instead and reruns zero times.
+/// elements.
 pub const REPAIR_ROUNDS_2D: usize = 4;
+
+/// The same for 3D, where the quality stage's flips and moves do most of the repair. Before the
+/// flips, refining was measured to create bad tets faster than it removed them (bunny: 1
+/// became 88); with them, one round fixes the last inverted tet of the low-resolution bunny at
+/// level 6. A rerun costs a whole pipeline run, and is only paid when the mesh is invalid.
+pub const REPAIR_ROUNDS_3D: usize = 1;
 
 /// Runs the pipeline; where a cell's minimizer could not be placed inside it, or an element
 /// comes out inverted, refines those cells and runs again (at most `rounds` times).
@@ -64,7 +68,11 @@ fn cells_of_inverted_elements<const N: usize>(world: &mut World) -> Vec<CellKey>
 
 /// Runs with repair and packs the selected region(s) with timings and the quality outcome.
 pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> MeshResult<N> {
-    let rounds = if N == 3 { REPAIR_ROUNDS_2D } else { 0 };
+    let rounds = if N == 3 {
+        REPAIR_ROUNDS_2D
+    } else {
+        REPAIR_ROUNDS_3D
+    };
     let mesh = run_with_repair::<N>(pipeline, rounds);
     let region = options.region;
     let world = pipeline.world();

@@ -245,7 +245,7 @@ fn check_topology(shape: Shape, level: u8) {
 /// (Euler characteristic, components) of the exact solid's boundary.
 fn expected_topology(shape: Shape) -> (i64, usize) {
     match shape {
-        Shape::Sphere | Shape::Ellipsoid | Shape::RoundedCube => (2, 1),
+        Shape::Sphere | Shape::Ellipsoid | Shape::RoundedCube | Shape::Box => (2, 1),
         Shape::Torus => (0, 1),
         Shape::Shell | Shape::TwoSpheres => (4, 2),
     }
@@ -390,123 +390,143 @@ macro_rules! case {
     };
 }
 
-// 19992 tets.
+// 18936 tets.
 case! {
     sphere_l4: Shape::Sphere, level 4, volume 0.02; // measured -1.119%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (21.289, 131.095) out (22.48, 131.183);
-    target [ignore = "target not reached yet: measured interior [21.289, 131.095], exterior [22.480, 131.183]"];
+    guard [] in (22.836, 128.612) out (22.827, 128.533);
+    target [];
     topology [];
 }
 
-// 13240 tets.
+// 12792 tets.
 case! {
     torus_l4: Shape::Torus, level 4, volume 0.07; // measured -6.520%; the tube is 2.8 cells across
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (13.073, 131.625) out (17.548, 131.352);
-    target [ignore = "target not reached yet: measured interior [13.073, 131.625], exterior [17.548, 131.352]"];
+    guard [] in (12.653, 130.403) out (18.883, 128.681);
+    target [ignore = "target not reached yet: measured interior [12.653, 130.403], exterior [18.883, 128.681]"];
     topology [];
 }
 
-// 10960 tets.
+// 10640 tets.
 case! {
     ellipsoid_l4: Shape::Ellipsoid, level 4, volume 0.06; // measured -5.177%; 0.6 thick: 3.2 cells
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (19.853, 131.233) out (18.576, 131.266);
-    target [ignore = "target not reached yet: measured interior [19.853, 131.233], exterior [18.576, 131.266]"];
+    guard [] in (17.168, 128.63) out (21.832, 131.196);
+    target [ignore = "target not reached yet: measured interior [17.168, 128.630], exterior [21.832, 131.196]"];
     topology [];
 }
 
-// 22152 tets.
+// 21384 tets.
 case! {
     shell_l4: Shape::Shell, level 4, volume 0.02; // measured -0.401%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (18.268, 139.906) out (6.679, 155.766);
-    target [ignore = "target not reached yet: measured interior [18.268, 139.906], exterior [6.679, 155.766]"];
+    guard [] in (18.744, 139.906) out (6.679, 155.797);
+    target [ignore = "target not reached yet: measured interior [18.744, 139.906], exterior [6.679, 155.797]"];
     topology [];
 }
 
-// 13976 tets.
+// 13500 tets.
 case! {
     two_spheres_l4: Shape::TwoSpheres, level 4, volume 0.06; // measured -4.917%; cells 0.38
     valid [ignore = "invalid: 10 pinched (non-manifold) region-boundary vertices"];
     // Guard, not the target [12.04, 129.25].
-    guard [ignore = "invalid mesh (see valid): 10 pinched (non-manifold) region-boundary vertices"] in (5.004, 161.115) out (12.677, 152.804);
-    target [ignore = "target not reached yet: measured interior [5.004, 161.115], exterior [12.677, 152.804]"];
+    guard [ignore = "invalid mesh (see valid): 10 pinched (non-manifold) region-boundary vertices"] in (5.009, 161.115) out (15.705, 152.575);
+    target [ignore = "target not reached yet: measured interior [5.009, 161.115], exterior [15.705, 152.575]"];
     topology [ignore = "the 2% gap is bridged by cells 10-20x wider: measured (chi, components) (-1, 1), expected (4, 2)"];
 }
 
-// 20208 tets.
+// 19056 tets.
 case! {
     rounded_cube_l4: Shape::RoundedCube, level 4, volume 0.02; // measured -0.754%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (13.227, 131.186) out (22.889, 131.078);
-    target [ignore = "target not reached yet: measured interior [13.227, 131.186], exterior [22.889, 131.078]"];
+    guard [] in (23.884, 128.552) out (18.818, 127.727);
+    target [];
     topology [];
 }
 
-// 88848 tets.
+// 83616 tets.
 case! {
     sphere_l5: Shape::Sphere, level 5, volume 0.02; // measured -0.348%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (15.992, 134.482) out (16.172, 135.539);
-    target [ignore = "target not reached yet: measured interior [15.992, 134.482], exterior [16.172, 135.539]"];
+    guard [] in (19.983, 128.529) out (21.852, 128.702);
+    target [];
     topology [];
 }
 
-// 54120 tets.
+// 51189 tets.
 case! {
     torus_l5: Shape::Torus, level 5, volume 0.025; // measured -1.907%; the tube is 5.5 cells across
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (6.959, 158.608) out (9.95, 152.068);
-    target [ignore = "target not reached yet: measured interior [6.959, 158.608], exterior [9.950, 152.068]"];
+    guard [] in (6.87, 158.443) out (9.476, 151.466);
+    target [ignore = "target not reached yet: measured interior [6.870, 158.443], exterior [9.476, 151.466]"];
     topology [];
 }
 
-// 34576 tets.
+// 33624 tets.
 case! {
     ellipsoid_l5: Shape::Ellipsoid, level 5, volume 0.02; // measured -1.375%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (10.43, 142.142) out (11.201, 138.27);
-    target [ignore = "target not reached yet: measured interior [10.430, 142.142], exterior [11.201, 138.270]"];
+    guard [] in (10.878, 138.47) out (20.318, 134.589);
+    target [ignore = "target not reached yet: measured interior [10.878, 138.470], exterior [20.318, 134.589]"];
     topology [];
 }
 
-// 102240 tets.
+// 96048 tets.
 case! {
     shell_l5: Shape::Shell, level 5, volume 0.02; // measured -0.238%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (15.992, 134.482) out (16.172, 135.539);
-    target [ignore = "target not reached yet: measured interior [15.992, 134.482], exterior [16.172, 135.539]"];
+    guard [] in (19.983, 128.533) out (22.244, 128.702);
+    target [];
     topology [];
 }
 
-// 45096 tets.
+// 42632 tets.
 case! {
     two_spheres_l5: Shape::TwoSpheres, level 5, volume 0.02; // measured -1.089%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (3.376, 171.126) out (13.42, 148.963);
-    target [ignore = "target not reached yet: measured interior [3.376, 171.126], exterior [13.420, 148.963]"];
+    guard [] in (12.472, 164.506) out (18.509, 141.394);
+    target [ignore = "target not reached yet: measured interior [12.472, 164.506], exterior [18.509, 141.394]"];
     topology [ignore = "the 2% gap is bridged by cells 10-20x wider: measured (chi, components) (2, 1), expected (4, 2)"];
 }
 
-// 98472 tets.
+// 93000 tets.
 case! {
     rounded_cube_l5: Shape::RoundedCube, level 5, volume 0.02; // measured -0.264%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (12.491, 133.315) out (8.404, 134.42);
-    target [ignore = "target not reached yet: measured interior [12.491, 133.315], exterior [8.404, 134.420]"];
+    guard [] in (20.208, 128.76) out (13.387, 129.53);
+    target [ignore = "target not reached yet: measured interior [20.208, 128.760], exterior [13.387, 129.530]"];
+    topology [];
+}
+
+// 31408 tets.
+case! {
+    box_l5: Shape::Box, level 5, volume 0.03; // sharp edges: corners are cut by up to a cell
+    valid [];
+    // Guard, not the target [12.04, 129.25].
+    guard [] in (26.565, 126.677) out (20.171, 127.777);
+    target [];
+    topology [];
+}
+
+// 87036 tets.
+case! {
+    box_l6: Shape::Box, level 6, volume 0.02;
+    valid [];
+    // Guard, not the target [12.04, 129.25].
+    guard [] in (20.17, 128.68) out (20.17, 128.68);
+    target [];
     topology [];
 }
 

@@ -2,6 +2,7 @@
 
 pub mod contour;
 pub mod curve;
+pub mod qef;
 pub mod solid;
 pub mod surface;
 
@@ -26,6 +27,8 @@ pub trait Boundary: Send + Sync + 'static {
     fn distance(&self, p: DVec3) -> f64;
     /// The closest point of the whole boundary.
     fn closest(&self, p: DVec3) -> BoundaryHit;
+    /// Unit normal of a primitive, pointing out of the enclosed region.
+    fn outward_normal(&self, primitive: u32) -> DVec3;
     /// True when `p` is enclosed by the boundary.
     fn is_inside(&self, p: DVec3) -> bool;
     /// True when the primitive meets the closed box [lo, hi].
@@ -61,6 +64,11 @@ impl Boundary for curve::Curve {
             distance: h.distance,
             primitive: h.segment,
         }
+    }
+
+    fn outward_normal(&self, primitive: u32) -> DVec3 {
+        let (a, b) = self.segment(primitive);
+        curve::Curve::outward_normal(self, primitive, (a + b) * 0.5).extend(0.0)
     }
 
     fn is_inside(&self, p: DVec3) -> bool {

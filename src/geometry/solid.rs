@@ -98,6 +98,10 @@ impl Boundary for Solid {
         }
     }
 
+    fn outward_normal(&self, primitive: u32) -> DVec3 {
+        self.normals[primitive as usize]
+    }
+
     fn is_inside(&self, p: DVec3) -> bool {
         // The pseudo-normal sign is exact for a closed, consistently oriented manifold (nested
         // shells are oriented by depth, see `Surface::oriented`) and costs one closest-point query.

@@ -82,6 +82,9 @@ mod tests {
                 primitive: 0,
             }
         }
+        fn outward_normal(&self, _: u32) -> glam::DVec3 {
+            glam::DVec3::Z
+        }
         fn is_inside(&self, _: glam::DVec3) -> bool {
             false
         }

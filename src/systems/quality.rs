@@ -103,7 +103,7 @@ pub struct QualityOutcome {
     pub exterior_after: AngleRange,
     /// Vertices moved.
     pub moved: usize,
-    /// Edges flipped (2D).
+    /// Edges flipped (2D), or 3-2 / 2-3 flips (3D).
     pub flipped: usize,
 }
 

@@ -30,16 +30,20 @@ pub enum Shape {
     TwoSpheres,
     /// Superellipsoid |x|^8 + |y|^8 + |z|^8 = 1: a cube with rounded edges and corners.
     RoundedCube,
+    /// Axis-aligned box 2 x 1 x 0.6 centred at the origin: sharp edges and corners, flat faces
+    /// (a CAD part, outside the smooth theory; only validity is asked of it).
+    Box,
 }
 
 impl Shape {
-    pub const ALL: [Shape; 6] = [
+    pub const ALL: [Shape; 7] = [
         Shape::Sphere,
         Shape::Torus,
         Shape::Ellipsoid,
         Shape::Shell,
         Shape::TwoSpheres,
         Shape::RoundedCube,
+        Shape::Box,
     ];
 
     pub fn name(self) -> &'static str {
@@ -50,6 +54,7 @@ impl Shape {
             Shape::Shell => "shell",
             Shape::TwoSpheres => "two spheres",
             Shape::RoundedCube => "rounded cube",
+            Shape::Box => "box",
         }
     }
 
@@ -61,6 +66,7 @@ impl Shape {
             Shape::Shell => shell(),
             Shape::TwoSpheres => two_spheres(),
             Shape::RoundedCube => rounded_cube(),
+            Shape::Box => shapes::cuboid(DVec3::new(-1.0, -0.5, -0.3), DVec3::new(1.0, 0.5, 0.3)),
         }
     }
 
@@ -74,6 +80,7 @@ impl Shape {
             Shape::Shell => ball(1.0) - ball(0.5),
             Shape::TwoSpheres => 2.0 * ball(1.0),
             Shape::RoundedCube => superellipsoid_volume(SUPER_P),
+            Shape::Box => 2.0 * 1.0 * 0.6,
         }
     }
 }

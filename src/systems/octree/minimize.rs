@@ -11,6 +11,7 @@ use rayon::prelude::*;
 
 use crate::components::{BoundaryPiece, Cell, CellKey};
 use crate::geometry::Boundary;
+use crate::geometry::qef::Qef;
 use crate::resources::{Domain, InputBoundary};
 use crate::systems::minimize::{CellClass, spawn_minimizers};
 use crate::systems::{GridSample, GridView};
@@ -35,6 +36,55 @@ fn crossing(boundary: &dyn Boundary, a: DVec3, b: DVec3, primitives: &[u32]) -> 
         .map_or(mid, |h| h.point)
 }
 
+/// Normals closer than this (cosine) count as one plane in the feature test, so that a face
+/// cut into many triangles weighs as much as one cut into a few.
+const SAME_PLANE_COS: f64 = 0.985; // 10 degrees
+
+/// Eigenvalues below this fraction of the largest are directions the planes leave free: two
+/// planes must turn by about 42 degrees to pin an edge.
+const FEATURE_RELATIVE: f64 = 0.15;
+
+/// Where the surface in a cell has a sharp edge or corner (its planes pin two or three
+/// directions), the point of that feature nearest `reference` (the centre's projection),
+/// projected onto the surface, if it lies well inside the cell. Placing the minimizer on the
+/// feature keeps the edge in the mesh and the cell's cones unfolded.
+fn feature_point(
+    boundary: &dyn Boundary,
+    domain: &Domain,
+    key: CellKey,
+    primitives: &[u32],
+    reference: DVec3,
+) -> Option<DVec3> {
+    if primitives.len() < 2 {
+        return None;
+    }
+    let center = domain.cell_center(key);
+    let mut planes: smallvec::SmallVec<[(DVec3, DVec3); 8]> = smallvec::SmallVec::new();
+    for &t in primitives {
+        let normal = boundary.outward_normal(t);
+        if normal == DVec3::ZERO || planes.iter().any(|(n, _)| n.dot(normal) > SAME_PLANE_COS) {
+            continue;
+        }
+        let point = boundary.closest_among(center, &[t])?.point;
+        planes.push((normal, point));
+    }
+    if planes.len() < 2 {
+        return None;
+    }
+    let mut qef = Qef::default();
+    for &(normal, point) in &planes {
+        qef.add(point, normal, 1.0);
+    }
+    let (x, rank) = qef.solve(reference, FEATURE_RELATIVE);
+    let size = domain.cell_size(key);
+    if rank < 2 || !inside_box(domain, key, x, size * 0.05) {
+        return None;
+    }
+    let hit = boundary.closest_among(x, primitives)?;
+    (hit.distance < size * 0.05 && inside_box(domain, key, hit.point, size * 0.05))
+        .then_some(hit.point)
+}
+
 /// The boundary point of a boundary cell, and whether it lies inside the cell.
 fn boundary_minimizer(
     boundary: &dyn Boundary,
@@ -48,6 +98,9 @@ fn boundary_minimizer(
     let Some(first) = boundary.closest_among(center, primitives) else {
         return (center, false);
     };
+    if let Some(feature) = feature_point(boundary, domain, key, primitives, first.point) {
+        return (feature, true);
+    }
     if inside_box(domain, key, first.point, margin) {
         return (first.point, true);
     }

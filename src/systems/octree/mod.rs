@@ -5,6 +5,7 @@
 //! [`crate::systems`]; the files here hold what differs in 3D.
 
 pub mod connect;
+pub mod flips;
 pub mod minimize;
 pub mod quality;
 pub mod refine;

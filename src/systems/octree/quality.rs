@@ -26,7 +26,7 @@ pub fn dihedral_ranges(mesh: &TetMesh) -> [AngleRange; 2] {
 /// Tets whose angles stay this many degrees inside the target range are left alone: the 3D
 /// stage is costly (dozens of candidate positions per vertex, each scored over its whole
 /// star), so it concentrates on the bad tets.
-pub const QUALITY_TARGET: f64 = -2.0;
+pub const QUALITY_TARGET: f64 = 0.5;
 /// Sweeps over the vertices of bad tets.
 pub const QUALITY_SWEEPS: usize = 3;
 
@@ -55,6 +55,12 @@ pub fn quality_octree(world: &mut World) {
             Mobility::OnBoundary
         };
     }
+    let before = dihedral_ranges(&mesh);
+    let eps_surface = (hi - lo).length() * 1e-10;
+    let on_surface = |p| boundary.distance(p) <= eps_surface;
+    // Flips first: they remove the flat tets vertex moves cannot lift (four vertices on a
+    // planar part) and most tets outside the range, far cheaper than the moves.
+    let mut flips = super::flips::flip_bad_tets(&mut mesh, &on_surface, 0.0, 4);
     // Only vertices where the two regions meet must stay on the surface; a surface vertex
     // whose elements are all on one side may move freely, which frees slivers whose four
     // vertices all lie on the surface.
@@ -69,7 +75,6 @@ pub fn quality_octree(world: &mut World) {
             *m = Mobility::Free;
         }
     }
-    let before = dihedral_ranges(&mesh);
     let moved = improve(
         &mut mesh,
         &mobility,
@@ -79,8 +84,10 @@ pub fn quality_octree(world: &mut World) {
         QUALITY_SWEEPS,
     );
     untangle(&mut mesh, &mobility, |p| boundary.closest(p).point, 8);
+    // Then whatever the moves left outside the target range.
+    flips += super::flips::flip_bad_tets(&mut mesh, &on_surface, 0.0, 4);
     let after = dihedral_ranges(&mesh);
-    world.insert_resource(QualityOutcome::from_ranges(before, after, moved, 0));
+    world.insert_resource(QualityOutcome::from_ranges(before, after, moved, flips));
     world.resource_mut::<MeshOutput<4>>().0 = mesh;
 }
 

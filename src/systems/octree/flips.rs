@@ -1,0 +1,408 @@
+//! Topological repair for the 3D quality stage: 3-2 and 2-3 flips around bad tets.
+//!
+//! Vertex moves cannot lift a tet whose four vertices lie on one planar part of the surface
+//! (a snapped grid edge between two boundary cells): such a tet is the degenerate seam between
+//! two triangulations of the same surface quad. A flip replaces a small cluster of tets by
+//! another filling the same polytope, so it changes which of the two triangulations is used
+//! and the seam disappears.
+//!
+//! A flip is kept only when every new tet is positive and the worst dihedral score of the
+//! cluster rises. Flips inside one region never change the region boundary. A cluster with
+//! both regions may be retagged only if every face that ends up between the regions has its
+//! three vertices on the surface and every edge of the cluster stays on zero or two such faces,
+//! so the interface stays on the input and manifold.
+
+use glam::DVec3;
+use smallvec::SmallVec;
+
+use crate::mesh::{Region, TetMesh};
+
+use super::{dihedral_score, orient3};
+
+/// The mesh with its vertex -> tets stars, where tets are removed by marking.
+struct FlipMesh<'a> {
+    mesh: &'a mut TetMesh,
+    alive: Vec<bool>,
+    stars: Vec<SmallVec<[u32; 24]>>,
+}
+
+impl FlipMesh<'_> {
+    fn points(&self, t: [u32; 4]) -> [DVec3; 4] {
+        t.map(|v| self.mesh.vertices[v as usize])
+    }
+
+    fn score(&self, t: [u32; 4]) -> f64 {
+        let [a, b, c, d] = self.points(t);
+        dihedral_score(a, b, c, d)
+    }
+
+    /// Live tets containing all of `vertices`.
+    fn tets_with(&self, vertices: &[u32]) -> SmallVec<[u32; 8]> {
+        self.stars[vertices[0] as usize]
+            .iter()
+            .copied()
+            .filter(|&e| {
+                self.alive[e as usize] && {
+                    let t = self.mesh.elements[e as usize];
+                    vertices[1..].iter().all(|v| t.contains(v))
+                }
+            })
+            .collect()
+    }
+
+    /// Region on the other side of face `f` from tet `own`, if any tet is there.
+    fn region_across(&self, f: [u32; 3], own: &[u32]) -> Option<Region> {
+        self.tets_with(&f)
+            .into_iter()
+            .find(|e| !own.contains(e))
+            .map(|e| self.mesh.regions[e as usize])
+    }
+
+    fn remove(&mut self, e: u32) {
+        self.alive[e as usize] = false;
+    }
+
+    fn add(&mut self, t: [u32; 4], region: Region) -> u32 {
+        let e = self.mesh.elements.len() as u32;
+        self.mesh.elements.push(t);
+        self.mesh.regions.push(region);
+        self.alive.push(true);
+        for v in t {
+            self.stars[v as usize].push(e);
+        }
+        e
+    }
+}
+
+/// `t` with vertex `from` replaced by `to` in the same slot: the new tet keeps the orientation
+/// of `t` on the face they share, which is what a flip needs (both apexes on one side).
+fn substitute(t: [u32; 4], from: u32, to: u32) -> [u32; 4] {
+    t.map(|w| if w == from { to } else { w })
+}
+
+/// True when the tet, in this vertex order, has positive volume.
+fn is_positive(mesh: &TetMesh, t: [u32; 4]) -> bool {
+    let p = t.map(|v| mesh.vertices[v as usize]);
+    orient3(p[0], p[1], p[2], p[3]) > 0.0
+}
+
+/// The faces of a tet, as vertex triples.
+fn faces(t: [u32; 4]) -> [[u32; 3]; 4] {
+    [
+        [t[1], t[2], t[3]],
+        [t[0], t[2], t[3]],
+        [t[0], t[1], t[3]],
+        [t[0], t[1], t[2]],
+    ]
+}
+
+fn sorted3(mut f: [u32; 3]) -> [u32; 3] {
+    f.sort_unstable();
+    f
+}
+
+/// Checks a retagging of a cluster: faces between regions have their vertices on the surface,
+/// and each edge of the cluster lies on zero or two such faces. `old` are the tets being
+/// replaced (ignored when looking across outer faces), `new` the replacement with regions.
+fn interface_ok(
+    fm: &FlipMesh,
+    old: &[u32],
+    new: &[([u32; 4], Region)],
+    on_surface: &mut dyn FnMut(u32) -> bool,
+) -> bool {
+    // Every face of the new tets: inner faces appear twice, outer faces once.
+    let mut all: SmallVec<[([u32; 3], Region); 16]> = SmallVec::new();
+    for &(t, r) in new {
+        for f in faces(t) {
+            all.push((sorted3(f), r));
+        }
+    }
+    let mut interface: SmallVec<[[u32; 3]; 16]> = SmallVec::new();
+    for (i, &(f, r)) in all.iter().enumerate() {
+        let twin = all.iter().enumerate().find(|&(j, g)| j != i && g.0 == f);
+        match twin {
+            Some((j, &(_, s))) => {
+                if j > i && s != r {
+                    interface.push(f);
+                }
+            }
+            None => {
+                if fm.region_across(f, old).is_some_and(|s| s != r) {
+                    interface.push(f);
+                }
+            }
+        }
+    }
+    if interface.iter().flatten().any(|&v| !on_surface(v)) {
+        return false;
+    }
+    // Manifold: every edge of the cluster's faces is on 0 or 2 interface faces, counting the
+    // interface faces outside the cluster too.
+    let mut edges: SmallVec<[[u32; 2]; 32]> = SmallVec::new();
+    for &(f, _) in &all {
+        for (a, b) in [(f[0], f[1]), (f[1], f[2]), (f[0], f[2])] {
+            let e = [a.min(b), a.max(b)];
+            if !edges.contains(&e) {
+                edges.push(e);
+            }
+        }
+    }
+    let cluster_faces: SmallVec<[[u32; 3]; 16]> = all.iter().map(|x| x.0).collect();
+    for e in edges {
+        let inside = interface
+            .iter()
+            .filter(|f| f.contains(&e[0]) && f.contains(&e[1]))
+            .count();
+        // Interface faces around e outside the cluster.
+        let mut outside = 0;
+        let mut seen: SmallVec<[[u32; 3]; 16]> = SmallVec::new();
+        for t in fm.tets_with(&e) {
+            if old.contains(&t) {
+                continue;
+            }
+            let tet = fm.mesh.elements[t as usize];
+            let r = fm.mesh.regions[t as usize];
+            for f in faces(tet) {
+                let f = sorted3(f);
+                if !(f.contains(&e[0]) && f.contains(&e[1]))
+                    || cluster_faces.contains(&f)
+                    || seen.contains(&f)
+                {
+                    continue;
+                }
+                seen.push(f);
+                let own = [t];
+                if fm.region_across(f, &own).is_some_and(|s| s != r) {
+                    outside += 1;
+                }
+            }
+        }
+        // Faces seen from both of their tets outside the cluster were counted once (dedup).
+        let total = inside + outside;
+        if total != 0 && total != 2 {
+            return false;
+        }
+    }
+    true
+}
+
+/// Region assignments to try for a replacement of `count` tets, given the regions of the tets
+/// it replaces: the single region when they agree; otherwise each region for all, then mixes.
+fn region_options(old: &[Region], count: usize) -> SmallVec<[SmallVec<[Region; 3]>; 4]> {
+    let first = old[0];
+    let mut options = SmallVec::new();
+    if old.iter().all(|&r| r == first) {
+        options.push(SmallVec::from_elem(first, count));
+        return options;
+    }
+    let majority = if old.iter().filter(|&&r| r == Region::Interior).count() * 2 >= old.len() {
+        Region::Interior
+    } else {
+        Region::Exterior
+    };
+    let minority = if majority == Region::Interior {
+        Region::Exterior
+    } else {
+        Region::Interior
+    };
+    options.push(SmallVec::from_elem(majority, count));
+    options.push(SmallVec::from_elem(minority, count));
+    if count == 2 {
+        options.push(SmallVec::from_slice(&[majority, minority]));
+        options.push(SmallVec::from_slice(&[minority, majority]));
+    }
+    options
+}
+
+/// Tries to replace the tets `old` by `new` (ordered as the complex is oriented): all
+/// positive, a better worst score, and a valid region assignment. Applies it and returns true
+/// on success.
+fn try_replace(
+    fm: &mut FlipMesh,
+    old: &[u32],
+    new: &[[u32; 4]],
+    on_surface: &mut dyn FnMut(u32) -> bool,
+) -> bool {
+    if !new.iter().all(|&t| is_positive(fm.mesh, t)) {
+        return false;
+    }
+    let oriented = new;
+    let before = old
+        .iter()
+        .map(|&e| fm.score(fm.mesh.elements[e as usize]))
+        .fold(f64::INFINITY, f64::min);
+    let after = oriented
+        .iter()
+        .map(|&t| fm.score(t))
+        .fold(f64::INFINITY, f64::min);
+    if after <= before + 1e-9 {
+        return false;
+    }
+    let old_regions: SmallVec<[Region; 3]> =
+        old.iter().map(|&e| fm.mesh.regions[e as usize]).collect();
+    for regions in region_options(&old_regions, oriented.len()) {
+        let tagged: SmallVec<[([u32; 4], Region); 3]> = oriented
+            .iter()
+            .copied()
+            .zip(regions.iter().copied())
+            .collect();
+        let same = old_regions.iter().all(|&r| r == old_regions[0]);
+        if same || interface_ok(fm, old, &tagged, on_surface) {
+            for &e in old {
+                fm.remove(e);
+            }
+            for (t, r) in tagged {
+                fm.add(t, r);
+            }
+            return true;
+        }
+    }
+    false
+}
+
+/// 3-2 flip removing edge (u, v) when exactly three tets surround it.
+fn flip_32(fm: &mut FlipMesh, u: u32, v: u32, on_surface: &mut dyn FnMut(u32) -> bool) -> bool {
+    let around = fm.tets_with(&[u, v]);
+    if around.len() != 3 {
+        return false;
+    }
+    let mut ring: SmallVec<[u32; 6]> = SmallVec::new();
+    for &e in &around {
+        for w in fm.mesh.elements[e as usize] {
+            if w != u && w != v && !ring.contains(&w) {
+                ring.push(w);
+            }
+        }
+    }
+    // A closed ring of three tets has exactly three other vertices, each in two of the tets.
+    if ring.len() != 3 {
+        return false;
+    }
+    // Any old tet (u, v, a, b) with u, resp. v, swapped for the third ring vertex c.
+    let first = fm.mesh.elements[around[0] as usize];
+    let c = ring.iter().copied().find(|w| !first.contains(w)).unwrap();
+    let new = [substitute(first, v, c), substitute(first, u, c)];
+    try_replace(fm, &around, &new, on_surface)
+}
+
+/// 2-3 flip across face `f` of tet `e`.
+fn flip_23(
+    fm: &mut FlipMesh,
+    e: u32,
+    f: [u32; 3],
+    on_surface: &mut dyn FnMut(u32) -> bool,
+) -> bool {
+    let Some(other) = fm.tets_with(&f).into_iter().find(|&x| x != e) else {
+        return false;
+    };
+    let apex = |t: [u32; 4]| t.into_iter().find(|w| !f.contains(w)).unwrap();
+    let own = fm.mesh.elements[e as usize];
+    let g = apex(fm.mesh.elements[other as usize]);
+    // Each new tet is `own` with one vertex of the shared face swapped for the far apex g.
+    let new = f.map(|x| substitute(own, x, g));
+    try_replace(fm, &[e, other], &new, on_surface)
+}
+
+/// Runs flip sweeps over the tets whose [`dihedral_score`] is below `below` until none applies
+/// (at most `sweeps` times). `on_surface(p)` tells whether a vertex at p lies on the input surface. Returns
+/// the number of flips; dead tets are dropped from the mesh at the end.
+pub fn flip_bad_tets(
+    mesh: &mut TetMesh,
+    on_surface: &dyn Fn(DVec3) -> bool,
+    below: f64,
+    sweeps: usize,
+) -> usize {
+    let positions = mesh.vertices.clone();
+    let mut cache = vec![0u8; positions.len()];
+    let mut on_surface = |v: u32| {
+        let slot = &mut cache[v as usize];
+        if *slot == 0 {
+            *slot = 1 + u8::from(on_surface(positions[v as usize]));
+        }
+        *slot == 2
+    };
+    let on_surface: &mut dyn FnMut(u32) -> bool = &mut on_surface;
+    let mut stars: Vec<SmallVec<[u32; 24]>> = vec![SmallVec::new(); mesh.vertices.len()];
+    for (i, t) in mesh.elements.iter().enumerate() {
+        for &v in t {
+            stars[v as usize].push(i as u32);
+        }
+    }
+    let alive = vec![true; mesh.elements.len()];
+    let mut fm = FlipMesh { mesh, alive, stars };
+    let mut flips = 0;
+    for _ in 0..sweeps {
+        let bad: Vec<u32> = (0..fm.mesh.elements.len() as u32)
+            .filter(|&e| fm.alive[e as usize] && fm.score(fm.mesh.elements[e as usize]) < below)
+            .collect();
+        let mut changed = 0;
+        for e in bad {
+            if !fm.alive[e as usize] {
+                continue;
+            }
+            let t = fm.mesh.elements[e as usize];
+            let edges = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
+            let mut done = edges
+                .iter()
+                .any(|&(i, j)| flip_32(&mut fm, t[i], t[j], on_surface));
+            if !done {
+                done = faces(t)
+                    .into_iter()
+                    .any(|f| fm.alive[e as usize] && flip_23(&mut fm, e, f, on_surface));
+            }
+            changed += usize::from(done);
+        }
+        flips += changed;
+        if changed == 0 {
+            break;
+        }
+    }
+    let FlipMesh { mesh, alive, .. } = fm;
+    let mut keep = alive.iter();
+    let mut keep2 = alive.iter();
+    mesh.elements.retain(|_| *keep.next().unwrap());
+    mesh.regions.retain(|_| *keep2.next().unwrap());
+    flips
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three tets around an edge where one of them is flat: the 3-2 flip removes it.
+    #[test]
+    fn flat_tet_is_flipped_away() {
+        // Edge (0,1) along x; ring 2, 3, 4 with 2, 3 coplanar with the edge.
+        let vertices = vec![
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(0.5, -1.0, 0.0),
+            DVec3::new(0.5, 1.0, 0.0),
+            DVec3::new(0.5, 0.0, 1.0),
+        ];
+        let mut mesh = TetMesh {
+            vertices,
+            elements: vec![[0, 1, 2, 3], [0, 1, 3, 4], [0, 1, 4, 2]],
+            regions: vec![Region::Interior; 3],
+        };
+        let volume_before: f64 = volume(&mesh);
+        let flips = flip_bad_tets(&mut mesh, &|_| true, 0.0, 4);
+        assert_eq!(flips, 1);
+        assert_eq!(mesh.elements.len(), 2);
+        for t in &mesh.elements {
+            let p = t.map(|v| mesh.vertices[v as usize]);
+            assert!(orient3(p[0], p[1], p[2], p[3]) > 0.0);
+        }
+        assert!((volume(&mesh) - volume_before).abs() < 1e-12);
+    }
+
+    fn volume(m: &TetMesh) -> f64 {
+        m.elements
+            .iter()
+            .map(|t| {
+                let p = t.map(|v| m.vertices[v as usize]);
+                (p[1] - p[0]).cross(p[2] - p[0]).dot(p[3] - p[0]).abs() / 6.0
+            })
+            .sum()
+    }
+}
