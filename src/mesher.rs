@@ -30,6 +30,11 @@ pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline, rounds: usize) -
         pipeline.run();
         let bad = cells_of_inverted_elements::<N>(pipeline.world_mut());
         let world = pipeline.world_mut();
+        // In 3D a valid mesh is kept as it is: the minimize stage's requests (a minimizer that
+        // had to leave its cell) are worth a whole rerun only in 2D, where they are cheap.
+        if N == 4 && bad.is_empty() {
+            break;
+        }
         world.resource_mut::<RefineRequests>().0.extend(bad);
         if world.resource::<RefineRequests>().0.is_empty() || round == rounds {
             break;

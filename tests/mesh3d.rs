@@ -245,7 +245,9 @@ fn check_topology(shape: Shape, level: u8) {
 /// (Euler characteristic, components) of the exact solid's boundary.
 fn expected_topology(shape: Shape) -> (i64, usize) {
     match shape {
-        Shape::Sphere | Shape::Ellipsoid | Shape::RoundedCube | Shape::Box => (2, 1),
+        Shape::Sphere | Shape::Ellipsoid | Shape::RoundedCube | Shape::Box | Shape::RotatedBox => {
+            (2, 1)
+        }
         Shape::Torus => (0, 1),
         Shape::Shell | Shape::TwoSpheres => (4, 2),
     }
@@ -390,62 +392,62 @@ macro_rules! case {
     };
 }
 
-// 18936 tets.
+// 18989 tets.
 case! {
     sphere_l4: Shape::Sphere, level 4, volume 0.02; // measured -1.119%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (22.836, 128.612) out (22.827, 128.533);
+    guard [] in (22.836, 128.549) out (20.336, 128.566);
     target [];
     topology [];
 }
 
-// 12792 tets.
+// 12846 tets.
 case! {
     torus_l4: Shape::Torus, level 4, volume 0.07; // measured -6.520%; the tube is 2.8 cells across
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (12.653, 130.403) out (18.883, 128.681);
-    target [ignore = "target not reached yet: measured interior [12.653, 130.403], exterior [18.883, 128.681]"];
+    guard [] in (27.839, 127.284) out (21.651, 128.681);
+    target [];
     topology [];
 }
 
-// 10640 tets.
+// 10652 tets.
 case! {
     ellipsoid_l4: Shape::Ellipsoid, level 4, volume 0.06; // measured -5.177%; 0.6 thick: 3.2 cells
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (17.168, 128.63) out (21.832, 131.196);
-    target [ignore = "target not reached yet: measured interior [17.168, 128.630], exterior [21.832, 131.196]"];
+    guard [] in (15.61, 128.692) out (21.544, 128.607);
+    target [];
     topology [];
 }
 
-// 21384 tets.
+// 21437 tets.
 case! {
     shell_l4: Shape::Shell, level 4, volume 0.02; // measured -0.401%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (18.744, 139.906) out (6.679, 155.797);
-    target [ignore = "target not reached yet: measured interior [18.744, 139.906], exterior [6.679, 155.797]"];
+    guard [] in (22.567, 128.66) out (20.336, 128.694);
+    target [];
     topology [];
 }
 
-// 13500 tets.
+// 13532 tets.
 case! {
     two_spheres_l4: Shape::TwoSpheres, level 4, volume 0.06; // measured -4.917%; cells 0.38
     valid [ignore = "invalid: 10 pinched (non-manifold) region-boundary vertices"];
     // Guard, not the target [12.04, 129.25].
-    guard [ignore = "invalid mesh (see valid): 10 pinched (non-manifold) region-boundary vertices"] in (5.009, 161.115) out (15.705, 152.575);
-    target [ignore = "target not reached yet: measured interior [5.009, 161.115], exterior [15.705, 152.575]"];
+    guard [ignore = "invalid mesh (see valid): 10 pinched (non-manifold) region-boundary vertices"] in (23.637, 127.385) out (20.32, 128.6);
+    target [ignore = "invalid mesh (see valid): 10 pinched (non-manifold) region-boundary vertices"];
     topology [ignore = "the 2% gap is bridged by cells 10-20x wider: measured (chi, components) (-1, 1), expected (4, 2)"];
 }
 
-// 19056 tets.
+// 19152 tets.
 case! {
     rounded_cube_l4: Shape::RoundedCube, level 4, volume 0.02; // measured -0.754%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (23.884, 128.552) out (18.818, 127.727);
+    guard [] in (23.884, 125.377) out (18.818, 127.482);
     target [];
     topology [];
 }
@@ -455,78 +457,98 @@ case! {
     sphere_l5: Shape::Sphere, level 5, volume 0.02; // measured -0.348%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (19.983, 128.529) out (21.852, 128.702);
+    guard [] in (20.778, 128.705) out (22.097, 128.712);
     target [];
     topology [];
 }
 
-// 51189 tets.
+// 51271 tets.
 case! {
     torus_l5: Shape::Torus, level 5, volume 0.025; // measured -1.907%; the tube is 5.5 cells across
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (6.87, 158.443) out (9.476, 151.466);
-    target [ignore = "target not reached yet: measured interior [6.870, 158.443], exterior [9.476, 151.466]"];
+    guard [] in (21.846, 128.59) out (18.705, 128.671);
+    target [];
     topology [];
 }
 
-// 33624 tets.
+// 32772 tets.
 case! {
     ellipsoid_l5: Shape::Ellipsoid, level 5, volume 0.02; // measured -1.375%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (10.878, 138.47) out (20.318, 134.589);
-    target [ignore = "target not reached yet: measured interior [10.878, 138.470], exterior [20.318, 134.589]"];
+    guard [] in (20.924, 128.311) out (21.571, 128.693);
+    target [];
     topology [];
 }
 
-// 96048 tets.
+// 96101 tets.
 case! {
     shell_l5: Shape::Shell, level 5, volume 0.02; // measured -0.238%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (19.983, 128.533) out (22.244, 128.702);
+    guard [] in (20.336, 128.705) out (22.097, 128.712);
     target [];
     topology [];
 }
 
-// 42632 tets.
+// 42727 tets.
 case! {
     two_spheres_l5: Shape::TwoSpheres, level 5, volume 0.02; // measured -1.089%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (12.472, 164.506) out (18.509, 141.394);
-    target [ignore = "target not reached yet: measured interior [12.472, 164.506], exterior [18.509, 141.394]"];
+    guard [] in (18.625, 128.747) out (23.365, 128.735);
+    target [];
     topology [ignore = "the 2% gap is bridged by cells 10-20x wider: measured (chi, components) (2, 1), expected (4, 2)"];
 }
 
-// 93000 tets.
+// 93288 tets.
 case! {
     rounded_cube_l5: Shape::RoundedCube, level 5, volume 0.02; // measured -0.264%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (20.208, 128.76) out (13.387, 129.53);
-    target [ignore = "target not reached yet: measured interior [20.208, 128.760], exterior [13.387, 129.530]"];
+    guard [] in (20.208, 127.047) out (22.518, 127.889);
+    target [];
     topology [];
 }
 
-// 31408 tets.
+// 31472 tets.
 case! {
     box_l5: Shape::Box, level 5, volume 0.03; // sharp edges: corners are cut by up to a cell
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (26.565, 126.677) out (20.171, 127.777);
+    guard [] in (26.565, 127.353) out (20.171, 127.589);
     target [];
     topology [];
 }
 
-// 87036 tets.
+// 87596 tets.
 case! {
     box_l6: Shape::Box, level 6, volume 0.02;
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (20.17, 128.68) out (20.17, 128.68);
+    guard [] in (19.043, 128.75) out (20.171, 127.812);
     target [];
+    topology [];
+}
+
+// 36969 tets.
+case! {
+    rotated_box_l5: Shape::RotatedBox, level 5, volume 0.03;
+    valid [];
+    // Guard, not the target [12.04, 129.25].
+    guard [] in (14.814, 128.695) out (12.646, 128.721);
+    target [];
+    topology [];
+}
+
+// 110956 tets.
+case! {
+    rotated_box_l6: Shape::RotatedBox, level 6, volume 0.02;
+    valid [ignore = "invalid: 3 inverted tets at the sharp edges"];
+    // Guard, not the target [12.04, 129.25].
+    guard [ignore = "invalid mesh (see valid)"] in (0.0, 180.0) out (0.0, 180.0);
+    target [ignore = "invalid mesh (see valid)"];
     topology [];
 }
 

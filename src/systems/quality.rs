@@ -184,30 +184,29 @@ const STEPS: [f64; 4] = [0.3, 0.15, 0.075, 0.0375];
 /// the best that improves the star's worst score. `score` is positive when an element is
 /// within the angle range, and very negative when it is inverted. Returns how many vertices
 /// moved. Only the elements below the target and the stars of moved vertices are rescored.
+///
+/// Each sweep splits the vertices to move into independent sets (no two share an element) and
+/// searches the vertices of one set in parallel: every search then reads positions no other
+/// search of the set changes, so the result does not depend on the thread count.
 pub fn improve<const N: usize>(
     mesh: &mut Mesh<N>,
     mobility: &[Mobility],
-    project: impl Fn(DVec3) -> DVec3,
-    score: impl Fn([DVec3; N]) -> f64,
+    project: impl Fn(DVec3) -> DVec3 + Sync,
+    score: impl Fn([DVec3; N]) -> f64 + Sync,
     target: f64,
     sweeps: usize,
 ) -> usize {
     let (offsets, items) = stars(mesh);
     let star = |v: u32| &items[offsets[v as usize] as usize..offsets[v as usize + 1] as usize];
-    let points = |mesh: &Mesh<N>, e: u32, v: u32, at: DVec3| {
-        mesh.elements[e as usize].map(|w| {
-            if w == v {
-                at
-            } else {
-                mesh.vertices[w as usize]
-            }
-        })
-    };
     let directions = directions(Mesh::<N>::DIM);
     let mut moved = vec![false; mesh.vertices.len()];
     let mut bad: Vec<u32> = (0..mesh.elements.len() as u32)
+        .into_par_iter()
         .filter(|&e| score(mesh.elements[e as usize].map(|w| mesh.vertices[w as usize])) < target)
         .collect();
+    // Round stamp of the last independent set that blocked each vertex.
+    let mut blocked = vec![u32::MAX; mesh.vertices.len()];
+    let mut round = 0u32;
     for _ in 0..sweeps {
         let mut todo: Vec<u32> = bad
             .iter()
@@ -220,52 +219,50 @@ pub fn improve<const N: usize>(
             break;
         }
         let mut touched: Vec<u32> = std::mem::take(&mut bad);
-        for v in todo {
-            let here = mesh.vertices[v as usize];
-            // The worst score of the star with v at `at`, giving up once it cannot beat `floor`.
-            let star_score = |mesh: &Mesh<N>, at: DVec3, floor: f64| {
-                let mut worst = f64::INFINITY;
+        while !todo.is_empty() {
+            let mut set = Vec::new();
+            let mut rest = Vec::new();
+            for v in todo {
+                if blocked[v as usize] == round {
+                    rest.push(v);
+                    continue;
+                }
+                set.push(v);
                 for &e in star(v) {
-                    worst = worst.min(score(points(mesh, e, v, at)));
-                    if worst <= floor {
-                        break;
-                    }
-                }
-                worst
-            };
-            let current = star_score(mesh, here, f64::NEG_INFINITY);
-            if current >= target {
-                continue;
-            }
-            let shortest = star(v)
-                .iter()
-                .flat_map(|&e| mesh.elements[e as usize])
-                .filter(|&w| w != v)
-                .map(|w| (mesh.vertices[w as usize] - here).length())
-                .fold(f64::INFINITY, f64::min);
-            let mut best = (current, here);
-            for step in STEPS {
-                for d in &directions {
-                    let mut at = here + *d * (step * shortest);
-                    if mobility[v as usize] == Mobility::OnBoundary {
-                        at = project(at);
-                    }
-                    let s = star_score(mesh, at, best.0 + 1e-9);
-                    if s > best.0 + 1e-9 {
-                        best = (s, at);
+                    for w in mesh.elements[e as usize] {
+                        blocked[w as usize] = round;
                     }
                 }
             }
-            if best.1 != here {
-                mesh.vertices[v as usize] = best.1;
+            round += 1;
+            let view: &Mesh<N> = mesh;
+            let moves: Vec<(u32, DVec3)> = set
+                .par_iter()
+                .filter_map(|&v| {
+                    best_position(
+                        view,
+                        v,
+                        star(v),
+                        &directions,
+                        mobility,
+                        &project,
+                        &score,
+                        target,
+                    )
+                    .map(|at| (v, at))
+                })
+                .collect();
+            for (v, at) in moves {
+                mesh.vertices[v as usize] = at;
                 moved[v as usize] = true;
                 touched.extend_from_slice(star(v));
             }
+            todo = rest;
         }
         touched.sort_unstable();
         touched.dedup();
         bad = touched
-            .into_iter()
+            .into_par_iter()
             .filter(|&e| {
                 score(mesh.elements[e as usize].map(|w| mesh.vertices[w as usize])) < target
             })
@@ -275,6 +272,70 @@ pub fn improve<const N: usize>(
         }
     }
     moved.iter().filter(|&&m| m).count()
+}
+
+/// The pattern search of [`improve`] for one vertex: the candidate position with the best
+/// worst score of the star, if it beats the current one (and the current one is below target).
+#[allow(clippy::too_many_arguments)]
+fn best_position<const N: usize>(
+    mesh: &Mesh<N>,
+    v: u32,
+    star: &[u32],
+    directions: &[DVec3],
+    mobility: &[Mobility],
+    project: &(impl Fn(DVec3) -> DVec3 + Sync),
+    score: &(impl Fn([DVec3; N]) -> f64 + Sync),
+    target: f64,
+) -> Option<DVec3> {
+    let here = mesh.vertices[v as usize];
+    let points = |e: u32, at: DVec3| {
+        mesh.elements[e as usize].map(|w| {
+            if w == v {
+                at
+            } else {
+                mesh.vertices[w as usize]
+            }
+        })
+    };
+    // The worst score of the star with v at `at`, giving up once it cannot beat `floor`.
+    let star_score = |at: DVec3, floor: f64| {
+        let mut worst = f64::INFINITY;
+        for &e in star {
+            worst = worst.min(score(points(e, at)));
+            if worst <= floor {
+                break;
+            }
+        }
+        worst
+    };
+    let current = star_score(here, f64::NEG_INFINITY);
+    if current >= target {
+        return None;
+    }
+    let shortest = star
+        .iter()
+        .flat_map(|&e| mesh.elements[e as usize])
+        .filter(|&w| w != v)
+        .map(|w| (mesh.vertices[w as usize] - here).length())
+        .fold(f64::INFINITY, f64::min);
+    let mut best = (current, here);
+    for step in STEPS {
+        for d in directions {
+            let mut at = here + *d * (step * shortest);
+            if mobility[v as usize] == Mobility::OnBoundary {
+                at = project(at);
+            }
+            let s = star_score(at, best.0 + 1e-9);
+            if s > best.0 + 1e-9 {
+                best = (s, at);
+            }
+        }
+        // The largest step that helps wins: smaller ones are only tried when it does not.
+        if best.1 != here {
+            break;
+        }
+    }
+    (best.1 != here).then_some(best.1)
 }
 
 /// How each mesh vertex may move, from the grid points' signs and the minimizers' kinds.

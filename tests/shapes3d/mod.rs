@@ -31,12 +31,14 @@ pub enum Shape {
     /// Superellipsoid |x|^8 + |y|^8 + |z|^8 = 1: a cube with rounded edges and corners.
     RoundedCube,
     /// Axis-aligned box 2 x 1 x 0.6 centred at the origin: sharp edges and corners, flat faces
-    /// (a CAD part, outside the smooth theory; only validity is asked of it).
+    /// (a CAD part, outside the smooth theory).
     Box,
+    /// The same box turned by Euler angles (0.3, 0.5, 0.7): sharp edges across the grid.
+    RotatedBox,
 }
 
 impl Shape {
-    pub const ALL: [Shape; 7] = [
+    pub const ALL: [Shape; 8] = [
         Shape::Sphere,
         Shape::Torus,
         Shape::Ellipsoid,
@@ -44,6 +46,7 @@ impl Shape {
         Shape::TwoSpheres,
         Shape::RoundedCube,
         Shape::Box,
+        Shape::RotatedBox,
     ];
 
     pub fn name(self) -> &'static str {
@@ -55,6 +58,7 @@ impl Shape {
             Shape::TwoSpheres => "two spheres",
             Shape::RoundedCube => "rounded cube",
             Shape::Box => "box",
+            Shape::RotatedBox => "rotated box",
         }
     }
 
@@ -66,7 +70,15 @@ impl Shape {
             Shape::Shell => shell(),
             Shape::TwoSpheres => two_spheres(),
             Shape::RoundedCube => rounded_cube(),
-            Shape::Box => shapes::cuboid(DVec3::new(-1.0, -0.5, -0.3), DVec3::new(1.0, 0.5, 0.3)),
+            Shape::Box => cuboid(),
+            Shape::RotatedBox => {
+                let turn = glam::DMat3::from_euler(glam::EulerRot::XYZ, 0.3, 0.5, 0.7);
+                let b = cuboid();
+                Surface {
+                    vertices: b.vertices.iter().map(|&v| turn * v).collect(),
+                    triangles: b.triangles,
+                }
+            }
         }
     }
 
@@ -80,7 +92,7 @@ impl Shape {
             Shape::Shell => ball(1.0) - ball(0.5),
             Shape::TwoSpheres => 2.0 * ball(1.0),
             Shape::RoundedCube => superellipsoid_volume(SUPER_P),
-            Shape::Box => 2.0 * 1.0 * 0.6,
+            Shape::Box | Shape::RotatedBox => 2.0 * 1.0 * 0.6,
         }
     }
 }
@@ -91,6 +103,11 @@ pub const TORUS_MINOR: f64 = 0.35;
 pub const TWO_SPHERES_GAP: f64 = 0.02;
 /// Exponent of the rounded cube.
 pub const SUPER_P: f64 = 8.0;
+
+/// The 2 x 1 x 0.6 box, 12 triangles.
+pub fn cuboid() -> Surface {
+    shapes::cuboid(DVec3::new(-1.0, -0.5, -0.3), DVec3::new(1.0, 0.5, 0.3))
+}
 
 /// Unit sphere, 20,480 triangles.
 pub fn sphere() -> Surface {

@@ -1,4 +1,5 @@
-//! Topological repair for the 3D quality stage: 3-2 and 2-3 flips around bad tets.
+//! Topological repair for the 3D quality stage: edge removals (3-2, 4-4, 5-6... flips) and
+//! 2-3 flips around bad tets.
 //!
 //! Vertex moves cannot lift a tet whose four vertices lie on one planar part of the surface
 //! (a snapped grid edge between two boundary cells): such a tet is the degenerate seam between
@@ -188,7 +189,7 @@ fn interface_ok(
 
 /// Region assignments to try for a replacement of `count` tets, given the regions of the tets
 /// it replaces: the single region when they agree; otherwise each region for all, then mixes.
-fn region_options(old: &[Region], count: usize) -> SmallVec<[SmallVec<[Region; 3]>; 4]> {
+fn region_options(old: &[Region], count: usize) -> SmallVec<[SmallVec<[Region; 10]>; 4]> {
     let first = old[0];
     let mut options = SmallVec::new();
     if old.iter().all(|&r| r == first) {
@@ -214,6 +215,28 @@ fn region_options(old: &[Region], count: usize) -> SmallVec<[SmallVec<[Region; 3
     options
 }
 
+/// True when no face of the new tets is already used by tets outside the cluster more than
+/// the replacement allows: a face inside the new cluster (two new tets) must be new to the
+/// mesh, a face on its outside may have one tet outside. Without this a flip can create a face
+/// that already exists elsewhere (a non-convex ring), and three tets would share it.
+fn conforming(fm: &FlipMesh, old: &[u32], new: &[[u32; 4]]) -> bool {
+    let mut all: SmallVec<[[u32; 3]; 40]> = SmallVec::new();
+    for &t in new {
+        for f in faces(t) {
+            all.push(sorted3(f));
+        }
+    }
+    all.iter().all(|f| {
+        let inside = all.iter().filter(|g| *g == f).count();
+        let outside = fm
+            .tets_with(f)
+            .into_iter()
+            .filter(|e| !old.contains(e))
+            .count();
+        inside + outside <= 2
+    })
+}
+
 /// Tries to replace the tets `old` by `new` (ordered as the complex is oriented): all
 /// positive, a better worst score, and a valid region assignment. Applies it and returns true
 /// on success.
@@ -223,7 +246,7 @@ fn try_replace(
     new: &[[u32; 4]],
     on_surface: &mut dyn FnMut(u32) -> bool,
 ) -> bool {
-    if !new.iter().all(|&t| is_positive(fm.mesh, t)) {
+    if !new.iter().all(|&t| is_positive(fm.mesh, t)) || !conforming(fm, old, new) {
         return false;
     }
     let oriented = new;
@@ -238,10 +261,10 @@ fn try_replace(
     if after <= before + 1e-9 {
         return false;
     }
-    let old_regions: SmallVec<[Region; 3]> =
+    let old_regions: SmallVec<[Region; 8]> =
         old.iter().map(|&e| fm.mesh.regions[e as usize]).collect();
     for regions in region_options(&old_regions, oriented.len()) {
-        let tagged: SmallVec<[([u32; 4], Region); 3]> = oriented
+        let tagged: SmallVec<[([u32; 4], Region); 10]> = oriented
             .iter()
             .copied()
             .zip(regions.iter().copied())
@@ -260,29 +283,101 @@ fn try_replace(
     false
 }
 
-/// 3-2 flip removing edge (u, v) when exactly three tets surround it.
-fn flip_32(fm: &mut FlipMesh, u: u32, v: u32, on_surface: &mut dyn FnMut(u32) -> bool) -> bool {
-    let around = fm.tets_with(&[u, v]);
-    if around.len() != 3 {
-        return false;
-    }
-    let mut ring: SmallVec<[u32; 6]> = SmallVec::new();
-    for &e in &around {
-        for w in fm.mesh.elements[e as usize] {
-            if w != u && w != v && !ring.contains(&w) {
-                ring.push(w);
-            }
+/// Largest ring an edge removal considers (a 7-ring has 42 triangulations).
+const MAX_RING: usize = 7;
+
+/// True when `seq` is an even permutation of `t` (both hold the same four vertices).
+fn same_orientation(t: [u32; 4], seq: [u32; 4]) -> bool {
+    let mut p = seq.map(|x| t.iter().position(|&y| y == x).unwrap());
+    let mut swaps = 0;
+    for i in 0..4 {
+        while p[i] != i {
+            let j = p[i];
+            p.swap(i, j);
+            swaps += 1;
         }
     }
-    // A closed ring of three tets has exactly three other vertices, each in two of the tets.
-    if ring.len() != 3 {
+    swaps % 2 == 0
+}
+
+/// Every triangulation of the convex polygon `0..n`, as index triples.
+fn triangulations(n: usize) -> Vec<Vec<[usize; 3]>> {
+    fn fan(lo: usize, hi: usize) -> Vec<Vec<[usize; 3]>> {
+        if hi - lo < 2 {
+            return vec![Vec::new()];
+        }
+        let mut all = Vec::new();
+        for k in lo + 1..hi {
+            for left in fan(lo, k) {
+                for right in fan(k, hi) {
+                    let mut t = left.clone();
+                    t.extend_from_slice(&right);
+                    t.push([lo, k, hi]);
+                    all.push(t);
+                }
+            }
+        }
+        all
+    }
+    fan(0, n - 1)
+}
+
+/// Edge removal (a 3-2 flip for a ring of three, 4-4 for four, ...): replaces the n tets
+/// around edge (u, v) by 2(n - 2) tets over the best triangulation of the ring of their
+/// other vertices.
+fn remove_edge(fm: &mut FlipMesh, u: u32, v: u32, on_surface: &mut dyn FnMut(u32) -> bool) -> bool {
+    let around = fm.tets_with(&[u, v]);
+    let n = around.len();
+    if !(3..=MAX_RING).contains(&n) {
         return false;
     }
-    // Any old tet (u, v, a, b) with u, resp. v, swapped for the third ring vertex c.
-    let first = fm.mesh.elements[around[0] as usize];
-    let c = ring.iter().copied().find(|w| !first.contains(w)).unwrap();
-    let new = [substitute(first, v, c), substitute(first, u, c)];
-    try_replace(fm, &around, &new, on_surface)
+    // next[x] = y when (u, v, x, y) is oriented like the complex: the ring in cyclic order.
+    let mut next: SmallVec<[(u32, u32); MAX_RING]> = SmallVec::new();
+    for &e in &around {
+        let t = fm.mesh.elements[e as usize];
+        let mut others = t.into_iter().filter(|&w| w != u && w != v);
+        let (x, y) = (others.next().unwrap(), others.next().unwrap());
+        next.push(if same_orientation(t, [u, v, x, y]) {
+            (x, y)
+        } else {
+            (y, x)
+        });
+    }
+    let mut ring: SmallVec<[u32; MAX_RING]> = SmallVec::new();
+    ring.push(next[0].0);
+    while ring.len() < n {
+        let last = *ring.last().unwrap();
+        match next.iter().find(|&&(x, _)| x == last) {
+            Some(&(_, y)) if !ring.contains(&y) => ring.push(y),
+            _ => return false, // not a closed ring (the edge is on the root box)
+        }
+    }
+    if next.iter().find(|&&(x, _)| x == ring[n - 1]).map(|p| p.1) != Some(ring[0]) {
+        return false;
+    }
+    let mut best: Option<(f64, SmallVec<[[u32; 4]; 10]>)> = None;
+    for triangles in triangulations(n) {
+        let mut tets: SmallVec<[[u32; 4]; 10]> = SmallVec::new();
+        for [i, j, k] in triangles {
+            let (a, b, c) = (ring[i], ring[j], ring[k]);
+            tets.push([a, b, c, v]);
+            tets.push([b, a, c, u]);
+        }
+        if !tets.iter().all(|&t| is_positive(fm.mesh, t)) {
+            continue;
+        }
+        let worst = tets
+            .iter()
+            .map(|&t| fm.score(t))
+            .fold(f64::INFINITY, f64::min);
+        if best.as_ref().is_none_or(|b| worst > b.0) {
+            best = Some((worst, tets));
+        }
+    }
+    match best {
+        Some((_, tets)) => try_replace(fm, &around, &tets, on_surface),
+        None => false,
+    }
 }
 
 /// 2-3 flip across face `f` of tet `e`.
@@ -344,7 +439,7 @@ pub fn flip_bad_tets(
             let edges = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
             let mut done = edges
                 .iter()
-                .any(|&(i, j)| flip_32(&mut fm, t[i], t[j], on_surface));
+                .any(|&(i, j)| remove_edge(&mut fm, t[i], t[j], on_surface));
             if !done {
                 done = faces(t)
                     .into_iter()
@@ -394,6 +489,20 @@ mod tests {
             assert!(orient3(p[0], p[1], p[2], p[3]) > 0.0);
         }
         assert!((volume(&mesh) - volume_before).abs() < 1e-12);
+    }
+
+    #[test]
+    fn ring_triangulations_are_catalan_many() {
+        let counts: Vec<usize> = (3..=7).map(|n| triangulations(n).len()).collect();
+        assert_eq!(counts, [1, 2, 5, 14, 42]);
+        assert!(triangulations(5).iter().all(|t| t.len() == 3));
+    }
+
+    #[test]
+    fn orientation_parity() {
+        assert!(same_orientation([1, 2, 3, 4], [2, 1, 4, 3]));
+        assert!(!same_orientation([1, 2, 3, 4], [2, 1, 3, 4]));
+        assert!(same_orientation([1, 2, 3, 4], [2, 3, 1, 4]));
     }
 
     fn volume(m: &TetMesh) -> f64 {

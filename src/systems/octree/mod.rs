@@ -166,19 +166,67 @@ pub fn orient3(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
 
 /// Distance (in degrees) by which a tetrahedron's dihedral angles stay inside
 /// [12.04°, 129.25°]; negative outside, -180 when inverted or flat.
+///
+/// The quality stage calls this millions of times, so it takes the six cosines from unit face
+/// normals and only converts the two extremes to angles (the checker's
+/// [`crate::check::dihedral_angles`] is the reference; a test keeps the two in step).
 pub fn dihedral_score(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
     if orient3(a, b, c, d) <= 0.0 {
         return -180.0;
     }
-    let angles = crate::check::dihedral_angles(a, b, c, d);
-    let lo = angles.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = angles.iter().copied().fold(0.0, f64::max);
+    let na = (c - b).cross(d - b).normalize_or_zero();
+    let nb = (d - a).cross(c - a).normalize_or_zero();
+    let nc = (b - a).cross(d - a).normalize_or_zero();
+    let nd = (c - a).cross(b - a).normalize_or_zero();
+    // cos(dihedral) = -n_i . n_j for outward normals.
+    let cosines = [
+        -nc.dot(nd),
+        -nb.dot(nd),
+        -nb.dot(nc),
+        -na.dot(nd),
+        -na.dot(nc),
+        -na.dot(nb),
+    ];
+    let largest = cosines.iter().copied().fold(-1.0, f64::max).min(1.0);
+    let smallest = cosines.iter().copied().fold(1.0, f64::min).max(-1.0);
+    let lo = largest.acos().to_degrees();
+    let hi = smallest.acos().to_degrees();
     (lo - crate::TET_MIN_DIHEDRAL).min(crate::TET_MAX_DIHEDRAL - hi)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The fast score agrees with the checker's angles on random tets.
+    #[test]
+    fn dihedral_score_matches_the_checker() {
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..2000 {
+            let mut p = [DVec3::ZERO; 4];
+            for q in &mut p {
+                *q = DVec3::new(next(), next(), next());
+            }
+            if orient3(p[0], p[1], p[2], p[3]) <= 0.0 {
+                p.swap(0, 1);
+            }
+            let angles = crate::check::dihedral_angles(p[0], p[1], p[2], p[3]);
+            let lo = angles.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = angles.iter().copied().fold(0.0, f64::max);
+            let expected = (lo - crate::TET_MIN_DIHEDRAL).min(crate::TET_MAX_DIHEDRAL - hi);
+            let got = dihedral_score(p[0], p[1], p[2], p[3]);
+            assert!(
+                (got - expected).abs() < 1e-5,
+                "{got} vs {expected} for {p:?}"
+            );
+        }
+    }
 
     #[test]
     fn orientation_is_right_handed() {

@@ -29,6 +29,8 @@ pub fn dihedral_ranges(mesh: &TetMesh) -> [AngleRange; 2] {
 pub const QUALITY_TARGET: f64 = 0.5;
 /// Sweeps over the vertices of bad tets.
 pub const QUALITY_SWEEPS: usize = 3;
+/// Rounds of flips then moves.
+pub const QUALITY_ROUNDS: usize = 3;
 
 /// Lifts tets outside [12.04°, 129.25°] (with a margin) by moving their vertices.
 pub fn quality_octree(world: &mut World) {
@@ -59,36 +61,57 @@ pub fn quality_octree(world: &mut World) {
     let eps_surface = (hi - lo).length() * 1e-10;
     let on_surface = |p| boundary.distance(p) <= eps_surface;
     // Flips first: they remove the flat tets vertex moves cannot lift (four vertices on a
-    // planar part) and most tets outside the range, far cheaper than the moves.
-    let mut flips = super::flips::flip_bad_tets(&mut mesh, &on_surface, 0.0, 4);
-    // Only vertices where the two regions meet must stay on the surface; a surface vertex
-    // whose elements are all on one side may move freely, which frees slivers whose four
-    // vertices all lie on the surface.
-    let mut touches = vec![0u8; mesh.vertices.len()];
-    for (t, r) in mesh.elements.iter().zip(&mesh.regions) {
-        for &v in t {
-            touches[v as usize] |= *r as u8;
+    // planar part) and most tets outside the range, far cheaper than the moves. Then moves,
+    // and again, since each unlocks configurations for the other.
+    let surface_mobility = mobility;
+    let (mut flips, mut moved) = (0, 0);
+    let mut mobility = surface_mobility.clone();
+    for _ in 0..QUALITY_ROUNDS {
+        let flipped = super::flips::flip_bad_tets(&mut mesh, &on_surface, 0.0, 4);
+        flips += flipped;
+        mobility = free_one_sided_vertices(&mesh, &surface_mobility);
+        let shifted = improve(
+            &mut mesh,
+            &mobility,
+            |p| boundary.closest(p).point,
+            |[a, b, c, d]| dihedral_score(a, b, c, d),
+            QUALITY_TARGET,
+            QUALITY_SWEEPS,
+        );
+        moved += shifted;
+        if flipped + shifted == 0 {
+            break;
         }
     }
-    for (m, t) in mobility.iter_mut().zip(&touches) {
-        if *m == Mobility::OnBoundary && *t != 3 {
-            *m = Mobility::Free;
-        }
-    }
-    let moved = improve(
-        &mut mesh,
-        &mobility,
-        |p| boundary.closest(p).point,
-        |[a, b, c, d]| dihedral_score(a, b, c, d),
-        QUALITY_TARGET,
-        QUALITY_SWEEPS,
-    );
     untangle(&mut mesh, &mobility, |p| boundary.closest(p).point, 8);
     // Then whatever the moves left outside the target range.
     flips += super::flips::flip_bad_tets(&mut mesh, &on_surface, 0.0, 4);
     let after = dihedral_ranges(&mesh);
     world.insert_resource(QualityOutcome::from_ranges(before, after, moved, flips));
     world.resource_mut::<MeshOutput<4>>().0 = mesh;
+}
+
+/// Only vertices where the two regions meet must stay on the surface; a surface vertex whose
+/// elements are all on one side may move freely, which frees slivers whose four vertices all
+/// lie on the surface. Recomputed after flips, which can change who meets whom.
+fn free_one_sided_vertices(mesh: &TetMesh, mobility: &[Mobility]) -> Vec<Mobility> {
+    let mut touches = vec![0u8; mesh.vertices.len()];
+    for (t, r) in mesh.elements.iter().zip(&mesh.regions) {
+        for &v in t {
+            touches[v as usize] |= *r as u8;
+        }
+    }
+    mobility
+        .iter()
+        .zip(&touches)
+        .map(|(&m, &t)| {
+            if m == Mobility::OnBoundary && t != 3 {
+                Mobility::Free
+            } else {
+                m
+            }
+        })
+        .collect()
 }
 
 /// Last resort against inverted tets left by the vertex moves: for each vertex of an inverted
