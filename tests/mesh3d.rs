@@ -392,7 +392,7 @@ macro_rules! case {
     };
 }
 
-// 18989 tets.
+// 18980 tets.
 case! {
     sphere_l4: Shape::Sphere, level 4, volume 0.02; // measured -1.119%
     valid [];
@@ -402,7 +402,7 @@ case! {
     topology [];
 }
 
-// 12846 tets.
+// 12840 tets.
 case! {
     torus_l4: Shape::Torus, level 4, volume 0.07; // measured -6.520%; the tube is 2.8 cells across
     valid [];
@@ -412,7 +412,7 @@ case! {
     topology [];
 }
 
-// 10652 tets.
+// 10648 tets.
 case! {
     ellipsoid_l4: Shape::Ellipsoid, level 4, volume 0.06; // measured -5.177%; 0.6 thick: 3.2 cells
     valid [];
@@ -422,7 +422,7 @@ case! {
     topology [];
 }
 
-// 21437 tets.
+// 21428 tets.
 case! {
     shell_l4: Shape::Shell, level 4, volume 0.02; // measured -0.401%
     valid [];
@@ -432,7 +432,7 @@ case! {
     topology [];
 }
 
-// 13532 tets.
+// 13526 tets.
 case! {
     two_spheres_l4: Shape::TwoSpheres, level 4, volume 0.06; // measured -4.917%; cells 0.38
     valid [ignore = "invalid: 10 pinched (non-manifold) region-boundary vertices"];
@@ -462,27 +462,27 @@ case! {
     topology [];
 }
 
-// 51271 tets.
+// 51266 tets.
 case! {
     torus_l5: Shape::Torus, level 5, volume 0.025; // measured -1.907%; the tube is 5.5 cells across
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (21.846, 128.59) out (18.705, 128.671);
+    guard [] in (20.65, 128.59) out (18.561, 128.671);
     target [];
     topology [];
 }
 
-// 32772 tets.
+// 32766 tets.
 case! {
     ellipsoid_l5: Shape::Ellipsoid, level 5, volume 0.02; // measured -1.375%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (20.924, 128.311) out (21.571, 128.693);
+    guard [] in (20.924, 128.458) out (21.571, 128.693);
     target [];
     topology [];
 }
 
-// 96101 tets.
+// 96092 tets.
 case! {
     shell_l5: Shape::Shell, level 5, volume 0.02; // measured -0.238%
     valid [];
@@ -492,12 +492,12 @@ case! {
     topology [];
 }
 
-// 42727 tets.
+// 42726 tets.
 case! {
     two_spheres_l5: Shape::TwoSpheres, level 5, volume 0.02; // measured -1.089%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (18.625, 128.747) out (23.365, 128.735);
+    guard [] in (18.516, 128.747) out (21.704, 128.735);
     target [];
     topology [ignore = "the 2% gap is bridged by cells 10-20x wider: measured (chi, components) (2, 1), expected (4, 2)"];
 }
@@ -532,12 +532,12 @@ case! {
     topology [];
 }
 
-// 36969 tets.
+// 36967 tets.
 case! {
     rotated_box_l5: Shape::RotatedBox, level 5, volume 0.03;
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (14.814, 128.695) out (12.646, 128.721);
+    guard [] in (12.633, 128.715) out (12.973, 128.745);
     target [];
     topology [];
 }

@@ -20,6 +20,15 @@ use crate::mesh::{Region, TetMesh};
 
 use super::{dihedral_score, orient3};
 
+/// Whether a vertex lies on the input surface (cached, callable from many threads).
+type OnSurface<'a> = dyn Fn(u32) -> bool + Sync + 'a;
+
+/// A flip found on a snapshot of the mesh: the tets it removes and those it adds.
+struct Proposal {
+    old: SmallVec<[u32; 8]>,
+    new: SmallVec<[([u32; 4], Region); 10]>,
+}
+
 /// The mesh with its vertex -> tets stars, where tets are removed by marking.
 struct FlipMesh<'a> {
     mesh: &'a mut TetMesh,
@@ -109,7 +118,7 @@ fn interface_ok(
     fm: &FlipMesh,
     old: &[u32],
     new: &[([u32; 4], Region)],
-    on_surface: &mut dyn FnMut(u32) -> bool,
+    on_surface: &OnSurface,
 ) -> bool {
     // Every face of the new tets: inner faces appear twice, outer faces once.
     let mut all: SmallVec<[([u32; 3], Region); 16]> = SmallVec::new();
@@ -237,17 +246,16 @@ fn conforming(fm: &FlipMesh, old: &[u32], new: &[[u32; 4]]) -> bool {
     })
 }
 
-/// Tries to replace the tets `old` by `new` (ordered as the complex is oriented): all
-/// positive, a better worst score, and a valid region assignment. Applies it and returns true
-/// on success.
-fn try_replace(
-    fm: &mut FlipMesh,
+/// Checks replacing the tets `old` by `new` (ordered as the complex is oriented): all
+/// positive, conforming, a better worst score, and a valid region assignment.
+fn check_replace(
+    fm: &FlipMesh,
     old: &[u32],
     new: &[[u32; 4]],
-    on_surface: &mut dyn FnMut(u32) -> bool,
-) -> bool {
+    on_surface: &OnSurface,
+) -> Option<Proposal> {
     if !new.iter().all(|&t| is_positive(fm.mesh, t)) || !conforming(fm, old, new) {
-        return false;
+        return None;
     }
     let oriented = new;
     let before = old
@@ -259,7 +267,7 @@ fn try_replace(
         .map(|&t| fm.score(t))
         .fold(f64::INFINITY, f64::min);
     if after <= before + 1e-9 {
-        return false;
+        return None;
     }
     let old_regions: SmallVec<[Region; 8]> =
         old.iter().map(|&e| fm.mesh.regions[e as usize]).collect();
@@ -271,16 +279,32 @@ fn try_replace(
             .collect();
         let same = old_regions.iter().all(|&r| r == old_regions[0]);
         if same || interface_ok(fm, old, &tagged, on_surface) {
-            for &e in old {
-                fm.remove(e);
-            }
-            for (t, r) in tagged {
-                fm.add(t, r);
-            }
-            return true;
+            return Some(Proposal {
+                old: SmallVec::from_slice(old),
+                new: tagged,
+            });
         }
     }
-    false
+    None
+}
+
+/// Applies a proposal found on an earlier state if it still holds: its tets are all alive and
+/// the checks pass on the current mesh. Returns true when applied.
+fn apply(fm: &mut FlipMesh, proposal: &Proposal, on_surface: &OnSurface) -> bool {
+    if !proposal.old.iter().all(|&e| fm.alive[e as usize]) {
+        return false;
+    }
+    let new: SmallVec<[[u32; 4]; 10]> = proposal.new.iter().map(|x| x.0).collect();
+    let Some(fresh) = check_replace(fm, &proposal.old, &new, on_surface) else {
+        return false;
+    };
+    for &e in &fresh.old {
+        fm.remove(e);
+    }
+    for &(t, r) in &fresh.new {
+        fm.add(t, r);
+    }
+    true
 }
 
 /// Largest ring an edge removal considers (a 7-ring has 42 triangulations).
@@ -325,11 +349,11 @@ fn triangulations(n: usize) -> Vec<Vec<[usize; 3]>> {
 /// Edge removal (a 3-2 flip for a ring of three, 4-4 for four, ...): replaces the n tets
 /// around edge (u, v) by 2(n - 2) tets over the best triangulation of the ring of their
 /// other vertices.
-fn remove_edge(fm: &mut FlipMesh, u: u32, v: u32, on_surface: &mut dyn FnMut(u32) -> bool) -> bool {
+fn remove_edge(fm: &FlipMesh, u: u32, v: u32, on_surface: &OnSurface) -> Option<Proposal> {
     let around = fm.tets_with(&[u, v]);
     let n = around.len();
     if !(3..=MAX_RING).contains(&n) {
-        return false;
+        return None;
     }
     // next[x] = y when (u, v, x, y) is oriented like the complex: the ring in cyclic order.
     let mut next: SmallVec<[(u32, u32); MAX_RING]> = SmallVec::new();
@@ -349,53 +373,85 @@ fn remove_edge(fm: &mut FlipMesh, u: u32, v: u32, on_surface: &mut dyn FnMut(u32
         let last = *ring.last().unwrap();
         match next.iter().find(|&&(x, _)| x == last) {
             Some(&(_, y)) if !ring.contains(&y) => ring.push(y),
-            _ => return false, // not a closed ring (the edge is on the root box)
+            _ => return None, // not a closed ring (the edge is on the root box)
         }
     }
     if next.iter().find(|&&(x, _)| x == ring[n - 1]).map(|p| p.1) != Some(ring[0]) {
-        return false;
+        return None;
     }
-    let mut best: Option<(f64, SmallVec<[[u32; 4]; 10]>)> = None;
-    for triangles in triangulations(n) {
-        let mut tets: SmallVec<[[u32; 4]; 10]> = SmallVec::new();
-        for [i, j, k] in triangles {
+    // Each ring triangle (i, j, k) gives the same two tets in every triangulation: score it
+    // once (-inf when one of them is not positive).
+    let mut memo = [f64::NAN; MAX_RING * MAX_RING * MAX_RING];
+    let mut triangle_score = |i: usize, j: usize, k: usize| {
+        let slot = &mut memo[(i * MAX_RING + j) * MAX_RING + k];
+        if slot.is_nan() {
             let (a, b, c) = (ring[i], ring[j], ring[k]);
-            tets.push([a, b, c, v]);
-            tets.push([b, a, c, u]);
+            let (up, down) = ([a, b, c, v], [b, a, c, u]);
+            *slot = if is_positive(fm.mesh, up) && is_positive(fm.mesh, down) {
+                fm.score(up).min(fm.score(down))
+            } else {
+                f64::NEG_INFINITY
+            };
         }
-        if !tets.iter().all(|&t| is_positive(fm.mesh, t)) {
-            continue;
-        }
-        let worst = tets
+        *slot
+    };
+    let before = around
+        .iter()
+        .map(|&e| fm.score(fm.mesh.elements[e as usize]))
+        .fold(f64::INFINITY, f64::min);
+    let mut best: Option<(f64, &[[usize; 3]])> = None;
+    for triangles in &ring_triangulations()[n] {
+        let worst = triangles
             .iter()
-            .map(|&t| fm.score(t))
+            .map(|&[i, j, k]| triangle_score(i, j, k))
             .fold(f64::INFINITY, f64::min);
-        if best.as_ref().is_none_or(|b| worst > b.0) {
-            best = Some((worst, tets));
+        if worst > before + 1e-9 && best.is_none_or(|b| worst > b.0) {
+            best = Some((worst, triangles));
         }
     }
-    match best {
-        Some((_, tets)) => try_replace(fm, &around, &tets, on_surface),
-        None => false,
+    let mut tets: SmallVec<[[u32; 4]; 10]> = SmallVec::new();
+    for &[i, j, k] in best?.1 {
+        let (a, b, c) = (ring[i], ring[j], ring[k]);
+        tets.push([a, b, c, v]);
+        tets.push([b, a, c, u]);
     }
+    check_replace(fm, &around, &tets, on_surface)
+}
+
+/// [`triangulations`] of every ring size up to [`MAX_RING`], computed once.
+fn ring_triangulations() -> &'static [Vec<Vec<[usize; 3]>>] {
+    static ALL: std::sync::OnceLock<Vec<Vec<Vec<[usize; 3]>>>> = std::sync::OnceLock::new();
+    ALL.get_or_init(|| {
+        (0..=MAX_RING)
+            .map(|n| if n < 3 { Vec::new() } else { triangulations(n) })
+            .collect()
+    })
 }
 
 /// 2-3 flip across face `f` of tet `e`.
-fn flip_23(
-    fm: &mut FlipMesh,
-    e: u32,
-    f: [u32; 3],
-    on_surface: &mut dyn FnMut(u32) -> bool,
-) -> bool {
-    let Some(other) = fm.tets_with(&f).into_iter().find(|&x| x != e) else {
-        return false;
-    };
+fn flip_23(fm: &FlipMesh, e: u32, f: [u32; 3], on_surface: &OnSurface) -> Option<Proposal> {
+    let other = fm.tets_with(&f).into_iter().find(|&x| x != e)?;
     let apex = |t: [u32; 4]| t.into_iter().find(|w| !f.contains(w)).unwrap();
     let own = fm.mesh.elements[e as usize];
     let g = apex(fm.mesh.elements[other as usize]);
     // Each new tet is `own` with one vertex of the shared face swapped for the far apex g.
     let new = f.map(|x| substitute(own, x, g));
-    try_replace(fm, &[e, other], &new, on_surface)
+    check_replace(fm, &[e, other], &new, on_surface)
+}
+
+/// The first flip that improves bad tet `e`: an edge removal on one of its edges, else a 2-3
+/// flip across one of its faces.
+fn plan(fm: &FlipMesh, e: u32, on_surface: &OnSurface) -> Option<Proposal> {
+    let t = fm.mesh.elements[e as usize];
+    let edges = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
+    edges
+        .iter()
+        .find_map(|&(i, j)| remove_edge(fm, t[i], t[j], on_surface))
+        .or_else(|| {
+            faces(t)
+                .into_iter()
+                .find_map(|f| flip_23(fm, e, f, on_surface))
+        })
 }
 
 /// Runs flip sweeps over the tets whose [`dihedral_score`] is below `below` until none applies
@@ -403,20 +459,24 @@ fn flip_23(
 /// the number of flips; dead tets are dropped from the mesh at the end.
 pub fn flip_bad_tets(
     mesh: &mut TetMesh,
-    on_surface: &dyn Fn(DVec3) -> bool,
+    on_surface: &(dyn Fn(DVec3) -> bool + Sync),
     below: f64,
     sweeps: usize,
 ) -> usize {
+    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicU8, Ordering};
     let positions = mesh.vertices.clone();
-    let mut cache = vec![0u8; positions.len()];
-    let mut on_surface = |v: u32| {
-        let slot = &mut cache[v as usize];
-        if *slot == 0 {
-            *slot = 1 + u8::from(on_surface(positions[v as usize]));
+    let cache: Vec<AtomicU8> = (0..positions.len()).map(|_| AtomicU8::new(0)).collect();
+    let on_surface = |v: u32| {
+        let slot = &cache[v as usize];
+        let mut known = slot.load(Ordering::Relaxed);
+        if known == 0 {
+            known = 1 + u8::from(on_surface(positions[v as usize]));
+            slot.store(known, Ordering::Relaxed);
         }
-        *slot == 2
+        known == 2
     };
-    let on_surface: &mut dyn FnMut(u32) -> bool = &mut on_surface;
+    let on_surface: &OnSurface = &on_surface;
     let mut stars: Vec<SmallVec<[u32; 24]>> = vec![SmallVec::new(); mesh.vertices.len()];
     for (i, t) in mesh.elements.iter().enumerate() {
         for &v in t {
@@ -426,31 +486,48 @@ pub fn flip_bad_tets(
     let alive = vec![true; mesh.elements.len()];
     let mut fm = FlipMesh { mesh, alive, stars };
     let mut flips = 0;
+    // Positions do not change here, so a tet's score never does: after the first scan only
+    // the new bad tets and the old ones next to a change can need a flip.
+    let mut bad: Vec<u32> = (0..fm.mesh.elements.len() as u32)
+        .into_par_iter()
+        .filter(|&e| fm.score(fm.mesh.elements[e as usize]) < below)
+        .collect();
     for _ in 0..sweeps {
-        let bad: Vec<u32> = (0..fm.mesh.elements.len() as u32)
-            .filter(|&e| fm.alive[e as usize] && fm.score(fm.mesh.elements[e as usize]) < below)
+        // Plan on a snapshot in parallel, then apply in order, each proposal checked again
+        // against the mesh as the earlier ones left it: the result does not depend on threads.
+        let view = &fm;
+        let proposals: Vec<Proposal> = bad
+            .par_iter()
+            .filter_map(|&e| plan(view, e, on_surface))
             .collect();
+        let first_new = fm.mesh.elements.len() as u32;
         let mut changed = 0;
-        for e in bad {
-            if !fm.alive[e as usize] {
-                continue;
+        let mut touched = vec![false; fm.mesh.vertices.len()];
+        for proposal in &proposals {
+            if apply(&mut fm, proposal, on_surface) {
+                changed += 1;
+                for &e in &proposal.old {
+                    for v in fm.mesh.elements[e as usize] {
+                        touched[v as usize] = true;
+                    }
+                }
             }
-            let t = fm.mesh.elements[e as usize];
-            let edges = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
-            let mut done = edges
-                .iter()
-                .any(|&(i, j)| remove_edge(&mut fm, t[i], t[j], on_surface));
-            if !done {
-                done = faces(t)
-                    .into_iter()
-                    .any(|f| fm.alive[e as usize] && flip_23(&mut fm, e, f, on_surface));
-            }
-            changed += usize::from(done);
         }
         flips += changed;
         if changed == 0 {
             break;
         }
+        let view = &fm;
+        // A bad tet whose surroundings did not change would find no flip again.
+        bad.retain(|&e| {
+            view.alive[e as usize]
+                && view.mesh.elements[e as usize]
+                    .iter()
+                    .any(|&v| touched[v as usize])
+        });
+        bad.extend((first_new..view.mesh.elements.len() as u32).filter(|&e| {
+            view.alive[e as usize] && view.score(view.mesh.elements[e as usize]) < below
+        }));
     }
     let FlipMesh { mesh, alive, .. } = fm;
     let mut keep = alive.iter();

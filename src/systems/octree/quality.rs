@@ -11,16 +11,26 @@ use super::dihedral_score;
 
 /// Dihedral angle range of each region (interior, exterior) of a tet mesh.
 pub fn dihedral_ranges(mesh: &TetMesh) -> [AngleRange; 2] {
+    use rayon::prelude::*;
     let target = (crate::TET_MIN_DIHEDRAL, crate::TET_MAX_DIHEDRAL);
-    let mut ranges = [AngleRange::EMPTY; 2];
-    for (t, region) in mesh.elements.iter().zip(&mesh.regions) {
-        let [a, b, c, d] = t.map(|v| mesh.vertices[v as usize]);
-        let angles = crate::check::dihedral_angles(a, b, c, d);
-        let lo = angles.iter().copied().fold(180.0, f64::min);
-        let hi = angles.iter().copied().fold(0.0, f64::max);
-        ranges[usize::from(*region == Region::Exterior)].add(lo, hi, target);
-    }
-    ranges
+    mesh.elements
+        .par_iter()
+        .zip(&mesh.regions)
+        .fold(
+            || [AngleRange::EMPTY; 2],
+            |mut ranges, (t, region)| {
+                let [a, b, c, d] = t.map(|v| mesh.vertices[v as usize]);
+                let angles = crate::check::dihedral_angles(a, b, c, d);
+                let lo = angles.iter().copied().fold(180.0, f64::min);
+                let hi = angles.iter().copied().fold(0.0, f64::max);
+                ranges[usize::from(*region == Region::Exterior)].add(lo, hi, target);
+                ranges
+            },
+        )
+        .reduce(
+            || [AngleRange::EMPTY; 2],
+            |x, y| [x[0].merge(y[0]), x[1].merge(y[1])],
+        )
 }
 
 /// Tets whose angles stay this many degrees inside the target range are left alone: the 3D
