@@ -968,6 +968,11 @@ fn count_open_faces(faces: &[[u32; 3]], m: usize) -> usize {
 /// (two or more fans: the surface is pinched there). Broken fans are left to
 /// [`count_open_faces`].
 fn count_pinched(triangles: &[[u32; 3]]) -> usize {
+    pinched(triangles).len()
+}
+
+/// The vertices [`count_pinched`] counts.
+fn pinched(triangles: &[[u32; 3]]) -> Vec<u32> {
     let mut keys: Vec<u128> = triangles
         .par_iter()
         .flat_map_iter(|&[a, b, c]| {
@@ -979,11 +984,11 @@ fn count_pinched(triangles: &[[u32; 3]]) -> usize {
     keys.par_sort_unstable();
     let next = |k: u128| (k >> 32) as u32;
     let prev = |k: u128| k as u32;
-    let counts = scan_groups(
+    let found = scan_groups(
         &keys,
         64,
-        || 0usize,
-        |pinched, fan| {
+        Vec::new,
+        |pinched: &mut Vec<u32>, fan| {
             let start = next(fan[0]);
             let mut current = prev(fan[0]);
             let mut steps = 1;
@@ -995,11 +1000,27 @@ fn count_pinched(triangles: &[[u32; 3]]) -> usize {
                 steps += 1;
             }
             if current == start && steps < fan.len() {
-                *pinched += 1;
+                pinched.push((fan[0] >> 64) as u32);
             }
         },
     );
-    counts.iter().sum()
+    found.concat()
+}
+
+/// Vertices where a region's boundary surface is pinched (two or more closed fans of boundary
+/// triangles meet there), over both regions: where the mesher refines to repair topology.
+/// Empty for triangle meshes.
+pub fn pinched_vertices<const N: usize>(mesh: &Mesh<N>) -> Vec<u32> {
+    if N != 4 {
+        return Vec::new();
+    }
+    let mut all: Vec<u32> = [Region::Interior, Region::Exterior]
+        .iter()
+        .flat_map(|&r| pinched(&boundary_tuples(mesh, r)))
+        .collect();
+    all.sort_unstable();
+    all.dedup();
+    all
 }
 
 /// Which planes of the root box a point lies on.

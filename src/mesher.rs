@@ -20,7 +20,7 @@ pub const REPAIR_ROUNDS_2D: usize = 4;
 /// flips, refining was measured to create bad tets faster than it removed them (bunny: 1
 /// became 88); with them, one round fixes the last inverted tet of the low-resolution bunny at
 /// level 6. A rerun costs a whole pipeline run, and is only paid when the mesh is invalid.
-pub const REPAIR_ROUNDS_3D: usize = 1;
+pub const REPAIR_ROUNDS_3D: usize = 3;
 
 /// Runs the pipeline; where a cell's minimizer could not be placed inside it, or an element
 /// comes out inverted, refines those cells and runs again (at most `rounds` times).
@@ -44,14 +44,20 @@ pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline, rounds: usize) -
     std::mem::take(&mut pipeline.world_mut().resource_mut::<MeshOutput<N>>().0)
 }
 
-/// Cells owning a minimizer of an element with non-positive measure.
+/// Cells owning a minimizer of an element with non-positive measure, or of an element around
+/// a vertex where a region's boundary is pinched (3D: two sheets of the surface too close for
+/// the cells, e.g. a plate thinner than a cell).
 fn cells_of_inverted_elements<const N: usize>(world: &mut World) -> Vec<CellKey> {
     let grid_points = world.query::<(&VertexId, &GridPoint)>().iter(world).count() as u32;
     let mesh = &world.resource::<MeshOutput<N>>().0;
+    let pinched = crate::check::pinched_vertices(mesh);
     let mut bad: Vec<u32> = mesh
         .elements
         .iter()
-        .filter(|e| signed_measure(e.map(|v| mesh.vertices[v as usize])) <= 0.0)
+        .filter(|e| {
+            signed_measure(e.map(|v| mesh.vertices[v as usize])) <= 0.0
+                || (!pinched.is_empty() && e.iter().any(|v| pinched.binary_search(v).is_ok()))
+        })
         .flat_map(|e| e.iter().copied().filter(|&v| v >= grid_points))
         .collect();
     if bad.is_empty() {

@@ -432,14 +432,14 @@ case! {
     topology [];
 }
 
-// 13526 tets.
+// 15967 tets.
 case! {
-    two_spheres_l4: Shape::TwoSpheres, level 4, volume 0.06; // measured -4.917%; cells 0.38
-    valid [ignore = "invalid: 10 pinched (non-manifold) region-boundary vertices"];
+    two_spheres_l4: Shape::TwoSpheres, level 4, volume 0.06; // measured -4.097%; cells 0.38, refined where pinched
+    valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [ignore = "invalid mesh (see valid): 10 pinched (non-manifold) region-boundary vertices"] in (23.637, 127.385) out (20.32, 128.6);
-    target [ignore = "invalid mesh (see valid): 10 pinched (non-manifold) region-boundary vertices"];
-    topology [ignore = "the 2% gap is bridged by cells 10-20x wider: measured (chi, components) (-1, 1), expected (4, 2)"];
+    guard [] in (6.854, 134.466) out (8.143, 132.908);
+    target [ignore = "target not reached yet: measured interior [6.854, 134.466], exterior [8.143, 132.908]"];
+    topology [ignore = "the 2% gap is bridged by cells 10-20x wider: measured (chi, components) (2, 1), expected (4, 2)"];
 }
 
 // 19152 tets.
