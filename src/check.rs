@@ -984,26 +984,21 @@ fn pinched(triangles: &[[u32; 3]]) -> Vec<u32> {
     keys.par_sort_unstable();
     let next = |k: u128| (k >> 32) as u32;
     let prev = |k: u128| k as u32;
-    let found = scan_groups(
-        &keys,
-        64,
-        Vec::new,
-        |pinched: &mut Vec<u32>, fan| {
-            let start = next(fan[0]);
-            let mut current = prev(fan[0]);
-            let mut steps = 1;
-            while current != start && steps <= fan.len() {
-                match fan.binary_search_by_key(&current, |&k| next(k)) {
-                    Ok(i) => current = prev(fan[i]),
-                    Err(_) => return,
-                }
-                steps += 1;
+    let found = scan_groups(&keys, 64, Vec::new, |pinched: &mut Vec<u32>, fan| {
+        let start = next(fan[0]);
+        let mut current = prev(fan[0]);
+        let mut steps = 1;
+        while current != start && steps <= fan.len() {
+            match fan.binary_search_by_key(&current, |&k| next(k)) {
+                Ok(i) => current = prev(fan[i]),
+                Err(_) => return,
             }
-            if current == start && steps < fan.len() {
-                pinched.push((fan[0] >> 64) as u32);
-            }
-        },
-    );
+            steps += 1;
+        }
+        if current == start && steps < fan.len() {
+            pinched.push((fan[0] >> 64) as u32);
+        }
+    });
     found.concat()
 }
 

@@ -245,9 +245,13 @@ fn check_topology(shape: Shape, level: u8) {
 /// (Euler characteristic, components) of the exact solid's boundary.
 fn expected_topology(shape: Shape) -> (i64, usize) {
     match shape {
-        Shape::Sphere | Shape::Ellipsoid | Shape::RoundedCube | Shape::Box | Shape::RotatedBox => {
-            (2, 1)
-        }
+        Shape::Sphere
+        | Shape::Ellipsoid
+        | Shape::RoundedCube
+        | Shape::Box
+        | Shape::RotatedBox
+        | Shape::LBlock
+        | Shape::ThinPlate => (2, 1),
         Shape::Torus => (0, 1),
         Shape::Shell | Shape::TwoSpheres => (4, 2),
     }
@@ -432,13 +436,13 @@ case! {
     topology [];
 }
 
-// 15967 tets.
+// 15951 tets.
 case! {
     two_spheres_l4: Shape::TwoSpheres, level 4, volume 0.06; // measured -4.097%; cells 0.38, refined where pinched
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (6.854, 134.466) out (8.143, 132.908);
-    target [ignore = "target not reached yet: measured interior [6.854, 134.466], exterior [8.143, 132.908]"];
+    guard [] in (7.187, 133.432) out (8.272, 134.04);
+    target [ignore = "target not reached yet: measured interior [7.187, 133.432], exterior [8.272, 134.040]"];
     topology [ignore = "the 2% gap is bridged by cells 10-20x wider: measured (chi, components) (2, 1), expected (4, 2)"];
 }
 
@@ -549,6 +553,46 @@ case! {
     // Guard, not the target [12.04, 129.25].
     guard [ignore = "invalid mesh (see valid)"] in (0.0, 180.0) out (0.0, 180.0);
     target [ignore = "invalid mesh (see valid)"];
+    topology [];
+}
+
+// 12116 tets.
+case! {
+    l_block_l4: Shape::LBlock, level 4, volume 0.1;
+    valid [];
+    // Guard, not the target [12.04, 129.25].
+    guard [] in (22.557, 128.574) out (17.709, 128.695);
+    target [];
+    topology [];
+}
+
+// 42949 tets.
+case! {
+    l_block_l5: Shape::LBlock, level 5, volume 0.05;
+    valid [];
+    // Guard, not the target [12.04, 129.25].
+    guard [] in (25.05, 127.483) out (22.186, 127.769);
+    target [];
+    topology [];
+}
+
+// 129815 tets.
+case! {
+    thin_plate_l6: Shape::ThinPlate, level 6, volume 0.05;
+    valid [];
+    // Guard, not the target [12.04, 129.25].
+    guard [] in (10.388, 131.384) out (12.556, 129.631);
+    target [ignore = "target not reached yet: measured interior [10.388, 131.384], exterior [12.556, 129.631]"];
+    topology [];
+}
+
+// 45651 tets.
+case! {
+    thin_plate_l5: Shape::ThinPlate, level 5, volume 0.2;
+    valid [];
+    // Guard, not the target [12.04, 129.25].
+    guard [] in (8.953, 132.335) out (12.531, 130.705);
+    target [ignore = "target not reached yet: measured interior [8.953, 132.335], exterior [12.531, 130.705]"];
     topology [];
 }
 

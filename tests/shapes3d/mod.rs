@@ -35,10 +35,14 @@ pub enum Shape {
     Box,
     /// The same box turned by Euler angles (0.3, 0.5, 0.7): sharp edges across the grid.
     RotatedBox,
+    /// An L-shaped block (2 x 2 with a 1.2 x 1.2 notch, 0.6 thick): a concave sharp edge.
+    LBlock,
+    /// A 2 x 2 x 0.1 plate tilted by 0.4 rad: two sheets closer than the cells at level 5.
+    ThinPlate,
 }
 
 impl Shape {
-    pub const ALL: [Shape; 8] = [
+    pub const ALL: [Shape; 10] = [
         Shape::Sphere,
         Shape::Torus,
         Shape::Ellipsoid,
@@ -47,6 +51,8 @@ impl Shape {
         Shape::RoundedCube,
         Shape::Box,
         Shape::RotatedBox,
+        Shape::LBlock,
+        Shape::ThinPlate,
     ];
 
     pub fn name(self) -> &'static str {
@@ -59,6 +65,8 @@ impl Shape {
             Shape::RoundedCube => "rounded cube",
             Shape::Box => "box",
             Shape::RotatedBox => "rotated box",
+            Shape::LBlock => "L block",
+            Shape::ThinPlate => "thin plate",
         }
     }
 
@@ -71,6 +79,15 @@ impl Shape {
             Shape::TwoSpheres => two_spheres(),
             Shape::RoundedCube => rounded_cube(),
             Shape::Box => cuboid(),
+            Shape::LBlock => l_block(),
+            Shape::ThinPlate => {
+                let turn = glam::DMat3::from_rotation_y(0.4);
+                let b = shapes::cuboid(DVec3::new(-1.0, -1.0, -0.05), DVec3::new(1.0, 1.0, 0.05));
+                Surface {
+                    vertices: b.vertices.iter().map(|&v| turn * v).collect(),
+                    triangles: b.triangles,
+                }
+            }
             Shape::RotatedBox => {
                 let turn = glam::DMat3::from_euler(glam::EulerRot::XYZ, 0.3, 0.5, 0.7);
                 let b = cuboid();
@@ -93,6 +110,8 @@ impl Shape {
             Shape::TwoSpheres => 2.0 * ball(1.0),
             Shape::RoundedCube => superellipsoid_volume(SUPER_P),
             Shape::Box | Shape::RotatedBox => 2.0 * 1.0 * 0.6,
+            Shape::LBlock => (4.0 - 1.2 * 1.2) * 0.6,
+            Shape::ThinPlate => 2.0 * 2.0 * 0.1,
         }
     }
 }
@@ -103,6 +122,36 @@ pub const TORUS_MINOR: f64 = 0.35;
 pub const TWO_SPHERES_GAP: f64 = 0.02;
 /// Exponent of the rounded cube.
 pub const SUPER_P: f64 = 8.0;
+
+/// The L-shaped polygon (0,0) (2,0) (2,0.8) (0.8,0.8) (0.8,2) (0,2) extruded to z in [0, 0.6];
+/// caps are fans from (0.4, 0.4), which sees every edge.
+pub fn l_block() -> Surface {
+    let polygon = [
+        (0.0, 0.0),
+        (2.0, 0.0),
+        (2.0, 0.8),
+        (0.8, 0.8),
+        (0.8, 2.0),
+        (0.0, 2.0),
+    ];
+    let n = polygon.len() as u32;
+    let mut vertices: Vec<DVec3> = Vec::new();
+    for z in [0.0, 0.6] {
+        vertices.extend(polygon.iter().map(|&(x, y)| DVec3::new(x, y, z)));
+    }
+    vertices.push(DVec3::new(0.4, 0.4, 0.0));
+    vertices.push(DVec3::new(0.4, 0.4, 0.6));
+    let (bottom, top) = (2 * n, 2 * n + 1);
+    let mut triangles = Vec::new();
+    for i in 0..n {
+        let j = (i + 1) % n;
+        triangles.push([i, j, n + j]);
+        triangles.push([i, n + j, n + i]);
+        triangles.push([bottom, j, i]);
+        triangles.push([top, n + i, n + j]);
+    }
+    Surface::new(vertices, triangles)
+}
 
 /// The 2 x 1 x 0.6 box, 12 triangles.
 pub fn cuboid() -> Surface {

@@ -315,6 +315,18 @@ pub fn connect_octree(world: &mut World) {
     }));
 }
 
+/// The tet from an end of a sign-change edge to a base triangle (ring indices in
+/// counter-clockwise order around the edge's axis), positively ordered: combinatorially, since
+/// on the unadjusted grid a coarse cell's centre can lie level with the end of a half edge and
+/// the reference tet is then flat.
+fn pyramid_tet(base: &[Vtx], t: [usize; 3], end: Vtx, high: bool) -> [Vtx; 4] {
+    if high {
+        [base[t[0]], base[t[1]], base[t[2]], end]
+    } else {
+        [base[t[1]], base[t[0]], base[t[2]], end]
+    }
+}
+
 /// The pyramids (or single tets) from both ends of a sign-change edge to the ring of
 /// minimizers around it, split on the diagonal with the best dihedral angles.
 fn sign_change_tets(
@@ -368,9 +380,13 @@ fn sign_change_tets(
         at: s.position,
         reference: domain.position(s.key),
     };
+    // The ring runs counter-clockwise around +axis, so a base triangle (i < j < k) faces the
+    // end with the larger coordinate.
+    let (axis, _) = edge_quadrants(a, b).unwrap();
+    let b_is_high = b.coords()[axis] > a.coords()[axis];
     let ends = [
-        (apex(&sa), region_of(sa.sign)),
-        (apex(&sb), region_of(sb.sign)),
+        (apex(&sa), region_of(sa.sign), !b_is_high),
+        (apex(&sb), region_of(sb.sign), b_is_high),
     ];
     let triangles: SmallVec<[[usize; 3]; 2]> = match base.len() {
         3 => SmallVec::from_slice(&[[0, 1, 2]]),
@@ -379,18 +395,9 @@ fn sign_change_tets(
             let score = |option: &[[usize; 3]; 2]| {
                 option
                     .iter()
-                    .flat_map(|t| ends.iter().map(move |(p, _)| (t, p)))
-                    .map(|(t, p)| {
-                        let mut v = [*p, base[t[0]], base[t[1]], base[t[2]]];
-                        if orient3(
-                            v[0].reference,
-                            v[1].reference,
-                            v[2].reference,
-                            v[3].reference,
-                        ) < 0.0
-                        {
-                            v.swap(0, 1);
-                        }
+                    .flat_map(|t| ends.iter().map(move |(p, _, hi)| (t, p, hi)))
+                    .map(|(t, p, &hi)| {
+                        let v = pyramid_tet(&base, *t, *p, hi);
                         dihedral_score(v[0].at, v[1].at, v[2].at, v[3].at)
                     })
                     .fold(f64::INFINITY, f64::min)
@@ -404,19 +411,9 @@ fn sign_change_tets(
         }
         _ => return out,
     };
-    for (p, region) in ends {
+    for (p, region, high) in ends {
         for t in &triangles {
-            let mut v = [p, base[t[0]], base[t[1]], base[t[2]]];
-            if orient3(
-                v[0].reference,
-                v[1].reference,
-                v[2].reference,
-                v[3].reference,
-            ) < 0.0
-            {
-                v.swap(0, 1);
-            }
-            out.push((v.map(|x| x.id), region));
+            out.push((pyramid_tet(&base, *t, p, high).map(|x| x.id), region));
         }
     }
     out
