@@ -134,6 +134,14 @@ pub fn untangle(
     sweeps: usize,
 ) -> usize {
     use glam::DVec3;
+    use rayon::prelude::*;
+    let any_inverted = mesh.elements.par_iter().any(|t| {
+        let [a, b, c, d] = t.map(|v| mesh.vertices[v as usize]);
+        super::orient3(a, b, c, d) <= 0.0
+    });
+    if !any_inverted {
+        return 0;
+    }
     let mut stars: Vec<Vec<u32>> = vec![Vec::new(); mesh.vertices.len()];
     for (i, t) in mesh.elements.iter().enumerate() {
         for &v in t {

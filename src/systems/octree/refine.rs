@@ -3,7 +3,6 @@
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
-use smallvec::SmallVec;
 
 use crate::components::CellKey;
 use crate::geometry::solid::Solid;
@@ -16,7 +15,8 @@ pub const PLANARITY_DEG: f64 = 30.0;
 
 /// ERROR = Σ over the 27 nodes of |f(P) - f̃(P)| / |∇f̃(P)|, with f the signed distance and f̃
 /// its trilinear interpolation from the 8 corners.
-pub fn feature_error(solid: &Solid, lo: DVec3, size: f64) -> f64 {
+/// Stops summing once the error passes `stop` (the caller only asks whether it does).
+pub fn feature_error(solid: &Solid, lo: DVec3, size: f64, stop: f64) -> f64 {
     let mut corner = [0.0f64; 8];
     for (k, value) in corner.iter_mut().enumerate() {
         let offset = DVec3::new((k & 1) as f64, (k >> 1 & 1) as f64, (k >> 2 & 1) as f64);
@@ -51,6 +51,9 @@ pub fn feature_error(solid: &Solid, lo: DVec3, size: f64) -> f64 {
                 let gradient = gradient.length() / size;
                 let truth = solid.signed_distance_fast(lo + t * size);
                 error += (truth - value).abs() / gradient.max(0.25);
+                if error > stop {
+                    return error;
+                }
             }
         }
     }
@@ -76,32 +79,38 @@ pub fn not_planar(solid: &Solid, triangles: &[u32]) -> bool {
 
 /// True when the triangles in the cell are not connected through shared vertices: two
 /// pieces of surface (two shells, or two sides of a thin part) pass through the cell.
+/// Union-find over the triangles, joined through their sorted (vertex, triangle) pairs:
+/// O(n log n), since a coarse cell can hold thousands of triangles.
 pub fn disconnected(solid: &Solid, triangles: &[u32]) -> bool {
     if triangles.len() <= 1 {
         return false;
     }
-    let vertices: SmallVec<[[u32; 3]; 16]> = triangles
-        .iter()
-        .map(|&t| solid.surface.triangles[t as usize])
-        .collect();
-    let mut reached: SmallVec<[bool; 16]> = SmallVec::from_elem(false, vertices.len());
-    reached[0] = true;
-    let mut changed = true;
-    while changed {
-        changed = false;
-        for i in 0..vertices.len() {
-            if reached[i] {
-                continue;
-            }
-            if (0..vertices.len())
-                .any(|j| reached[j] && vertices[i].iter().any(|v| vertices[j].contains(v)))
-            {
-                reached[i] = true;
-                changed = true;
+    let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(triangles.len() * 3);
+    for (i, &t) in triangles.iter().enumerate() {
+        for v in solid.surface.triangles[t as usize] {
+            pairs.push((v, i as u32));
+        }
+    }
+    pairs.sort_unstable();
+    let mut parent: Vec<u32> = (0..triangles.len() as u32).collect();
+    fn find(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            parent[x as usize] = parent[parent[x as usize] as usize];
+            x = parent[x as usize];
+        }
+        x
+    }
+    let mut pieces = triangles.len();
+    for w in pairs.windows(2) {
+        if w[0].0 == w[1].0 {
+            let (a, b) = (find(&mut parent, w[0].1), find(&mut parent, w[1].1));
+            if a != b {
+                parent[a as usize] = b;
+                pieces -= 1;
             }
         }
     }
-    reached.iter().any(|r| !r)
+    pieces > 1
 }
 
 /// How many levels beyond `max_level` topology refinement (two surface pieces in one cell)
@@ -133,16 +142,17 @@ pub fn refine_octree(world: &mut World) {
         // (Looking a quarter or half cell beyond the cell, where grid points can be pulled
         // from, separated two spheres 2% apart but made the ellipsoid invalid at level 4 or 5:
         // measured, and left out until the tets in refined gaps are valid.)
+        // Cheapest test first: any of them splits the cell.
+        if key.level < settings.max_level && not_planar(&solid, triangles) {
+            return true;
+        }
         if key.level < topology_limit && disconnected(&solid, triangles) {
             return true;
         }
         if key.level >= settings.max_level {
             return false;
         }
-        if not_planar(&solid, triangles) {
-            return true;
-        }
         let (lo, _) = domain.cell_box(key);
-        feature_error(&solid, lo, domain.cell_size(key)) > threshold
+        feature_error(&solid, lo, domain.cell_size(key), threshold) > threshold
     });
 }
