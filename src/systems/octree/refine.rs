@@ -156,3 +156,30 @@ pub fn refine_octree(world: &mut World) {
         feature_error(&solid, lo, domain.cell_size(key), threshold) > threshold
     });
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::surface::{Surface, shapes};
+
+    #[test]
+    fn two_shells_are_disconnected_one_is_not() {
+        let a = shapes::icosphere(1, DVec3::ZERO, 1.0);
+        let b = shapes::icosphere(1, DVec3::new(3.0, 0.0, 0.0), 1.0);
+        let offset = a.vertices.len() as u32;
+        let mut vertices = a.vertices.clone();
+        vertices.extend(&b.vertices);
+        let mut triangles = a.triangles.clone();
+        triangles.extend(b.triangles.iter().map(|t| t.map(|v| v + offset)));
+        let solid = Solid::new(&Surface::new(vertices, triangles)).unwrap();
+        let all: Vec<u32> = (0..solid.surface.triangles.len() as u32).collect();
+        assert!(disconnected(&solid, &all));
+        let first: Vec<u32> = all
+            .iter()
+            .copied()
+            .filter(|&t| solid.triangle(t)[0].x < 1.5)
+            .collect();
+        assert!(!first.is_empty() && first.len() < all.len());
+        assert!(!disconnected(&solid, &first));
+    }
+}
