@@ -83,6 +83,28 @@ fn main() {
             *hist.entry(kk.join("")).or_insert(0) += 1;
         }
     }
+    let mut scored: Vec<(f64, usize)> = mesh
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let p = t.map(|v| mesh.vertices[v as usize]);
+            (systems::octree::dihedral_score(p[0], p[1], p[2], p[3]), i)
+        })
+        .collect();
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let boundary0 = world.resource::<resources::InputBoundary>().0.clone();
+    for &(score, i) in scored.iter().take(8) {
+        let t = mesh.elements[i];
+        let k: Vec<String> = t
+            .iter()
+            .map(|v| {
+                let d = boundary0.distance(mesh.vertices[*v as usize]);
+                format!("{}{}", kinds.get(v).cloned().unwrap_or("N".into()), if d < 1e-9 { "@S" } else { "" })
+            })
+            .collect();
+        println!("worst {score:.2} {:?} {:?}", mesh.regions[i], k);
+    }
     println!(
         "{hist:?} requests {}",
         world.resource::<resources::RefineRequests>().0.len()
