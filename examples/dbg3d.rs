@@ -100,7 +100,11 @@ fn main() {
             .iter()
             .map(|v| {
                 let d = boundary0.distance(mesh.vertices[*v as usize]);
-                format!("{}{}", kinds.get(v).cloned().unwrap_or("N".into()), if d < 1e-9 { "@S" } else { "" })
+                format!(
+                    "{}{}",
+                    kinds.get(v).cloned().unwrap_or("N".into()),
+                    if d < 1e-9 { "@S" } else { "" }
+                )
             })
             .collect();
         println!("worst {score:.2} {:?} {:?}", mesh.regions[i], k);

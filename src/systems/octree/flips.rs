@@ -290,13 +290,23 @@ fn check_replace(
 
 /// Applies a proposal found on an earlier state if it still holds: its tets are all alive and
 /// the checks pass on the current mesh. Returns true when applied.
-fn apply(fm: &mut FlipMesh, proposal: &Proposal, on_surface: &OnSurface) -> bool {
+///
+/// `unchanged` says that no tet at any vertex of the proposal changed since the snapshot: every
+/// check then still holds (they only look at tets through those vertices) and is skipped.
+fn apply(fm: &mut FlipMesh, proposal: &Proposal, on_surface: &OnSurface, unchanged: bool) -> bool {
     if !proposal.old.iter().all(|&e| fm.alive[e as usize]) {
         return false;
     }
-    let new: SmallVec<[[u32; 4]; 10]> = proposal.new.iter().map(|x| x.0).collect();
-    let Some(fresh) = check_replace(fm, &proposal.old, &new, on_surface) else {
-        return false;
+    let checked;
+    let fresh = if unchanged {
+        proposal
+    } else {
+        let new: SmallVec<[[u32; 4]; 10]> = proposal.new.iter().map(|x| x.0).collect();
+        let Some(p) = check_replace(fm, &proposal.old, &new, on_surface) else {
+            return false;
+        };
+        checked = p;
+        &checked
     };
     for &e in &fresh.old {
         fm.remove(e);
@@ -504,7 +514,12 @@ pub fn flip_bad_tets(
         let mut changed = 0;
         let mut touched = vec![false; fm.mesh.vertices.len()];
         for proposal in &proposals {
-            if apply(&mut fm, proposal, on_surface) {
+            let unchanged = proposal.old.iter().all(|&e| {
+                fm.mesh.elements[e as usize]
+                    .iter()
+                    .all(|&v| !touched[v as usize])
+            });
+            if apply(&mut fm, proposal, on_surface, unchanged) {
                 changed += 1;
                 for &e in &proposal.old {
                     for v in fm.mesh.elements[e as usize] {
