@@ -546,12 +546,12 @@ case! {
     topology [];
 }
 
-// 110956 tets.
+// 118387 tets.
 case! {
     rotated_box_l6: Shape::RotatedBox, level 6, volume 0.02;
-    valid [ignore = "invalid: 3 inverted tets at the sharp edges"];
+    valid [ignore = "invalid: 1 inverted tet at a sharp edge left after three repair rounds"];
     // Guard, not the target [12.04, 129.25].
-    guard [ignore = "invalid mesh (see valid)"] in (0.0, 180.0) out (0.0, 180.0);
+    guard [ignore = "invalid mesh (see valid)"] in (5.04, 158.63) out (4.961, 154.122);
     target [ignore = "invalid mesh (see valid)"];
     topology [];
 }
