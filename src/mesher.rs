@@ -18,9 +18,10 @@ pub const REPAIR_ROUNDS_2D: usize = 4;
 
 /// The same for 3D, where the quality stage's flips and moves do most of the repair. Before the
 /// flips, refining was measured to create bad tets faster than it removed them (bunny: 1
-/// became 88); with them, one round fixes the last inverted tet of the low-resolution bunny at
-/// level 6. A rerun costs a whole pipeline run, and is only paid when the mesh is invalid.
-pub const REPAIR_ROUNDS_3D: usize = 3;
+/// became 88); with them, one to three rounds fix the rotated boxes and thin plates we tried,
+/// and the rotated box of `tests/mesh3d.rs` at level 6 needs more than three. A rerun costs a
+/// whole pipeline run, and is only paid when the mesh is invalid.
+pub const REPAIR_ROUNDS_3D: usize = 6;
 
 /// Runs the pipeline; where a cell's minimizer could not be placed inside it, or an element
 /// comes out inverted, refines those cells and runs again (at most `rounds` times).

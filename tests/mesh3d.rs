@@ -546,13 +546,13 @@ case! {
     topology [];
 }
 
-// 118387 tets.
+// 120107 tets.
 case! {
     rotated_box_l6: Shape::RotatedBox, level 6, volume 0.02;
-    valid [ignore = "invalid: 1 inverted tet at a sharp edge left after three repair rounds"];
+    valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [ignore = "invalid mesh (see valid)"] in (5.04, 158.63) out (4.961, 154.122);
-    target [ignore = "invalid mesh (see valid)"];
+    guard [] in (5.746, 158.63) out (6.509, 154.122);
+    target [ignore = "target not reached yet: measured interior [5.746, 158.630], exterior [6.509, 154.122]"];
     topology [];
 }
 
