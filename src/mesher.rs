@@ -23,18 +23,33 @@ pub const REPAIR_ROUNDS_2D: usize = 4;
 /// whole pipeline run, and is only paid when the mesh is invalid.
 pub const REPAIR_ROUNDS_3D: usize = 6;
 
+/// How far below `--max-level` the 3D repair may refine.
+pub const REPAIR_EXTRA_LEVELS_3D: u8 = 3;
+
 /// Runs the pipeline; where a cell's minimizer could not be placed inside it, or an element
 /// comes out inverted, refines those cells and runs again (at most `rounds` times).
 /// Returns the elements of both regions.
+///
+/// In 3D the repair stops early when a round increased the number of cells to refine, and
+/// never refines a cell more than [`REPAIR_EXTRA_LEVELS_3D`] below `--max-level`: input that
+/// intersects itself (overlapping components) has bad tets all along the intersection, and
+/// refining them without these limits was measured to take minutes and gigabytes.
 pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline, rounds: usize) -> Mesh<N> {
+    let mut previous = usize::MAX;
     for round in 0..=rounds {
         pipeline.run();
-        let bad = cells_of_inverted_elements::<N>(pipeline.world_mut());
+        let mut bad = cells_of_inverted_elements::<N>(pipeline.world_mut());
         let world = pipeline.world_mut();
         // In 3D a valid mesh is kept as it is: the minimize stage's requests (a minimizer that
         // had to leave its cell) are worth a whole rerun only in 2D, where they are cheap.
-        if N == 4 && bad.is_empty() {
-            break;
+        if N == 4 {
+            let deepest =
+                world.resource::<crate::resources::Settings>().0.max_level + REPAIR_EXTRA_LEVELS_3D;
+            bad.retain(|k| k.level < deepest);
+            if bad.is_empty() || bad.len() > previous {
+                break;
+            }
+            previous = bad.len();
         }
         world.resource_mut::<RefineRequests>().0.extend(bad);
         if world.resource::<RefineRequests>().0.is_empty() || round == rounds {
