@@ -1009,9 +1009,10 @@ pub fn pinched_vertices<const N: usize>(mesh: &Mesh<N>) -> Vec<u32> {
     if N != 4 {
         return Vec::new();
     }
+    let faces = scan_faces(mesh);
     let mut all: Vec<u32> = [Region::Interior, Region::Exterior]
         .iter()
-        .flat_map(|&r| pinched(&boundary_tuples(mesh, r)))
+        .flat_map(|&r| pinched(&scanned_boundary(mesh, &faces, r)))
         .collect();
     all.sort_unstable();
     all.dedup();
@@ -1296,7 +1297,15 @@ pub fn check<const N: usize>(
 // ---------------------------------------------------------------------------------------------
 
 fn boundary_tuples<const N: usize>(mesh: &Mesh<N>, region: Region) -> Vec<[u32; 3]> {
-    let faces = scan_faces(mesh);
+    scanned_boundary(mesh, &scan_faces(mesh), region)
+}
+
+/// [`boundary_tuples`] from a face scan already made.
+fn scanned_boundary<const N: usize>(
+    mesh: &Mesh<N>,
+    faces: &FaceScan,
+    region: Region,
+) -> Vec<[u32; 3]> {
     faces.boundary[region_index(region)]
         .par_iter()
         .map(|f| oriented_face(&mesh.elements[f.element()], f.local()))

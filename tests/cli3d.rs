@@ -413,14 +413,10 @@ fn rejects_a_binary_stl_with_a_wrong_triangle_count() {
 /// (the repair stops when it stops helping).
 #[test]
 fn rejects_overlapping_spheres_without_output() {
-    let a = shapes::icosphere(3, DVec3::ZERO, 1.0);
-    let b = shapes::icosphere(3, DVec3::new(1.2, 0.0, 0.0), 1.0);
-    let offset = a.vertices.len() as u32;
-    let mut vertices = a.vertices.clone();
-    vertices.extend(&b.vertices);
-    let mut triangles = a.triangles.clone();
-    triangles.extend(b.triangles.iter().map(|t| t.map(|v| v + offset)));
-    let both = Surface::new(vertices, triangles);
+    let both = shapes3d::union([
+        shapes::icosphere(3, DVec3::ZERO, 1.0),
+        shapes::icosphere(3, DVec3::new(1.2, 0.0, 0.0), 1.0),
+    ]);
     let message = rejects("overlap.obj", Some(shapes3d::to_obj(&both).as_bytes()));
     assert!(message.contains("invariant check"), "{message}");
 }

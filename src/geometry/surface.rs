@@ -83,13 +83,13 @@ fn edge_vertices(key: u64) -> (u32, u32) {
 }
 
 /// Union-find with path halving.
-struct DisjointSets(Vec<u32>);
+pub(crate) struct DisjointSets(Vec<u32>);
 
 impl DisjointSets {
-    fn new(n: usize) -> Self {
+    pub(crate) fn new(n: usize) -> Self {
         DisjointSets((0..n as u32).collect())
     }
-    fn find(&mut self, mut x: u32) -> u32 {
+    pub(crate) fn find(&mut self, mut x: u32) -> u32 {
         while self.0[x as usize] != x {
             let parent = self.0[self.0[x as usize] as usize];
             self.0[x as usize] = parent;
@@ -97,11 +97,13 @@ impl DisjointSets {
         }
         x
     }
-    fn union(&mut self, a: u32, b: u32) {
+    /// Joins the sets of `a` and `b`; true when they were apart.
+    pub(crate) fn union(&mut self, a: u32, b: u32) -> bool {
         let (ra, rb) = (self.find(a), self.find(b));
         if ra != rb {
             self.0[ra.max(rb) as usize] = ra.min(rb);
         }
+        ra != rb
     }
 }
 

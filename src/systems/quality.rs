@@ -133,7 +133,7 @@ impl QualityOutcome {
 }
 
 /// Vertex-to-element adjacency in compressed rows.
-fn stars<const N: usize>(mesh: &Mesh<N>) -> (Vec<u32>, Vec<u32>) {
+pub(crate) fn stars<const N: usize>(mesh: &Mesh<N>) -> (Vec<u32>, Vec<u32>) {
     let mut offsets = vec![0u32; mesh.vertices.len() + 1];
     for e in &mesh.elements {
         for &v in e {

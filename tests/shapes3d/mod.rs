@@ -80,22 +80,14 @@ impl Shape {
             Shape::RoundedCube => rounded_cube(),
             Shape::Box => cuboid(),
             Shape::LBlock => l_block(),
-            Shape::ThinPlate => {
-                let turn = glam::DMat3::from_rotation_y(0.4);
-                let b = shapes::cuboid(DVec3::new(-1.0, -1.0, -0.05), DVec3::new(1.0, 1.0, 0.05));
-                Surface {
-                    vertices: b.vertices.iter().map(|&v| turn * v).collect(),
-                    triangles: b.triangles,
-                }
-            }
-            Shape::RotatedBox => {
-                let turn = glam::DMat3::from_euler(glam::EulerRot::XYZ, 0.3, 0.5, 0.7);
-                let b = cuboid();
-                Surface {
-                    vertices: b.vertices.iter().map(|&v| turn * v).collect(),
-                    triangles: b.triangles,
-                }
-            }
+            Shape::ThinPlate => turned(
+                shapes::cuboid(DVec3::new(-1.0, -1.0, -0.05), DVec3::new(1.0, 1.0, 0.05)),
+                glam::DMat3::from_rotation_y(0.4),
+            ),
+            Shape::RotatedBox => turned(
+                cuboid(),
+                glam::DMat3::from_euler(glam::EulerRot::XYZ, 0.3, 0.5, 0.7),
+            ),
         }
     }
 
@@ -151,6 +143,14 @@ pub fn l_block() -> Surface {
         triangles.push([top, n + i, n + j]);
     }
     Surface::new(vertices, triangles)
+}
+
+/// The surface with every vertex turned by `turn`.
+pub fn turned(mut s: Surface, turn: glam::DMat3) -> Surface {
+    for v in &mut s.vertices {
+        *v = turn * *v;
+    }
+    s
 }
 
 /// The 2 x 1 x 0.6 box, 12 triangles.

@@ -338,7 +338,7 @@ fn sign_change_tets(
     b: GridKey,
 ) -> SmallVec<[([u32; 4], Region); 4]> {
     let mut out = SmallVec::new();
-    let Some((_, quadrants)) = edge_quadrants(a, b) else {
+    let Some((axis, quadrants)) = edge_quadrants(a, b) else {
         return out;
     };
     let (sa, sb) = (grid.get(a).unwrap(), grid.get(b).unwrap());
@@ -382,7 +382,6 @@ fn sign_change_tets(
     };
     // The ring runs counter-clockwise around +axis, so a base triangle (i < j < k) faces the
     // end with the larger coordinate.
-    let (axis, _) = edge_quadrants(a, b).unwrap();
     let b_is_high = b.coords()[axis] > a.coords()[axis];
     let ends = [
         (apex(&sa), region_of(sa.sign), !b_is_high),

@@ -135,31 +135,26 @@ pub fn untangle(
 ) -> usize {
     use glam::DVec3;
     use rayon::prelude::*;
-    let any_inverted = mesh.elements.par_iter().any(|t| {
-        let [a, b, c, d] = t.map(|v| mesh.vertices[v as usize]);
-        super::orient3(a, b, c, d) <= 0.0
-    });
-    if !any_inverted {
-        return 0;
-    }
-    let mut stars: Vec<Vec<u32>> = vec![Vec::new(); mesh.vertices.len()];
-    for (i, t) in mesh.elements.iter().enumerate() {
-        for &v in t {
-            stars[v as usize].push(i as u32);
-        }
-    }
     let inverted = |mesh: &TetMesh| -> Vec<u32> {
         (0..mesh.elements.len() as u32)
+            .into_par_iter()
             .filter(|&e| {
                 let [a, b, c, d] = mesh.elements[e as usize].map(|v| mesh.vertices[v as usize]);
                 super::orient3(a, b, c, d) <= 0.0
             })
             .collect()
     };
+    let mut bad = inverted(mesh);
+    if bad.is_empty() {
+        return 0;
+    }
+    // Built only when something is inverted: most meshes leave here.
+    let (offsets, items) = crate::systems::quality::stars(mesh);
+    let star = |v: u32| &items[offsets[v as usize] as usize..offsets[v as usize + 1] as usize];
     let evaluate = |mesh: &TetMesh, v: u32, at: DVec3| {
         let mut bad = 0usize;
         let mut worst = f64::INFINITY;
-        for &e in &stars[v as usize] {
+        for &e in star(v) {
             let p = mesh.elements[e as usize].map(|w| {
                 if w == v {
                     at
@@ -191,10 +186,6 @@ pub fn untangle(
         }
     }
     for _ in 0..sweeps {
-        let bad = inverted(mesh);
-        if bad.is_empty() {
-            return 0;
-        }
         let mut vertices: Vec<u32> = bad
             .iter()
             .flat_map(|&e| mesh.elements[e as usize])
@@ -204,8 +195,7 @@ pub fn untangle(
         vertices.dedup();
         for v in vertices {
             let here = mesh.vertices[v as usize];
-            let star = &stars[v as usize];
-            let others: Vec<DVec3> = star
+            let others: Vec<DVec3> = star(v)
                 .iter()
                 .flat_map(|&e| mesh.elements[e as usize])
                 .filter(|&w| w != v)
@@ -232,6 +222,10 @@ pub fn untangle(
             }
             mesh.vertices[v as usize] = best.1;
         }
+        bad = inverted(mesh);
+        if bad.is_empty() {
+            break;
+        }
     }
-    inverted(mesh).len()
+    bad.len()
 }

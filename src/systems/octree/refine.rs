@@ -6,6 +6,7 @@ use glam::DVec3;
 
 use crate::components::CellKey;
 use crate::geometry::solid::Solid;
+use crate::geometry::surface::DisjointSets;
 use crate::resources::{Domain, Settings, SolidInput};
 use crate::systems::refine::refine_with;
 
@@ -92,22 +93,11 @@ pub fn disconnected(solid: &Solid, triangles: &[u32]) -> bool {
         }
     }
     pairs.sort_unstable();
-    let mut parent: Vec<u32> = (0..triangles.len() as u32).collect();
-    fn find(parent: &mut [u32], mut x: u32) -> u32 {
-        while parent[x as usize] != x {
-            parent[x as usize] = parent[parent[x as usize] as usize];
-            x = parent[x as usize];
-        }
-        x
-    }
+    let mut sets = DisjointSets::new(triangles.len());
     let mut pieces = triangles.len();
     for w in pairs.windows(2) {
-        if w[0].0 == w[1].0 {
-            let (a, b) = (find(&mut parent, w[0].1), find(&mut parent, w[1].1));
-            if a != b {
-                parent[a as usize] = b;
-                pieces -= 1;
-            }
+        if w[0].0 == w[1].0 && sets.union(w[0].1, w[1].1) {
+            pieces -= 1;
         }
     }
     pieces > 1
