@@ -30,12 +30,13 @@ pub const REPAIR_EXTRA_LEVELS_3D: u8 = 3;
 /// comes out inverted, refines those cells and runs again (at most `rounds` times).
 /// Returns the elements of both regions.
 ///
-/// In 3D the repair stops early when a round increased the number of cells to refine, and
+/// In 3D the repair stops early when a round leaves more than twice the fewest cells to refine
+/// so far, and
 /// never refines a cell more than [`REPAIR_EXTRA_LEVELS_3D`] below `--max-level`: input that
 /// intersects itself (overlapping components) has bad tets all along the intersection, and
 /// refining them without these limits was measured to take minutes and gigabytes.
 pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline, rounds: usize) -> Mesh<N> {
-    let mut previous = usize::MAX;
+    let mut fewest = usize::MAX / 2;
     for round in 0..=rounds {
         pipeline.run();
         let mut bad = cells_of_inverted_elements::<N>(pipeline.world_mut());
@@ -46,10 +47,12 @@ pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline, rounds: usize) -
             let deepest =
                 world.resource::<crate::resources::Settings>().0.max_level + REPAIR_EXTRA_LEVELS_3D;
             bad.retain(|k| k.level < deepest);
-            if bad.is_empty() || bad.len() > previous {
+            // A round may leave a few more bad cells than the last (the new cells have new
+            // neighbours); twice the fewest so far means the repair is not converging.
+            if bad.is_empty() || bad.len() > 2 * fewest {
                 break;
             }
-            previous = bad.len();
+            fewest = fewest.min(bad.len());
         }
         world.resource_mut::<RefineRequests>().0.extend(bad);
         if world.resource::<RefineRequests>().0.is_empty() || round == rounds {
@@ -109,5 +112,13 @@ pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> MeshRe
         root_box: world.resource::<Domain>().bounds(),
         stages: pipeline.stage_seconds(),
         quality: world.get_resource::<QualityOutcome>().copied(),
+        extra_minimizers: extra_minimizer_count(world),
     }
+}
+
+/// The number of extra minimizers in the world.
+pub fn extra_minimizer_count(world: &World) -> usize {
+    world
+        .try_query::<&Minimizer>()
+        .map_or(0, |mut q| q.iter(world).filter(|m| m.extra).count())
 }

@@ -24,6 +24,8 @@ pub struct MeshResult<const N: usize> {
     pub stages: Vec<StageTiming>,
     /// Angle range before and after the quality stage, when it ran.
     pub quality: Option<QualityOutcome>,
+    /// How many extra minimizers the extra-minimizer stage inserted.
+    pub extra_minimizers: usize,
 }
 
 impl<const N: usize> MeshResult<N> {
@@ -93,6 +95,7 @@ impl<const N: usize> MeshResult<N> {
             valid: check.is_valid(),
             problems: check.problems(),
             quality_stage: self.quality,
+            extra_minimizers: self.extra_minimizers,
             stages: self.stages.clone(),
             total_seconds: self.stages.iter().map(|s| s.seconds).sum(),
         }
@@ -131,6 +134,8 @@ pub struct Report {
     pub problems: Vec<String>,
     /// Angle range before and after the quality stage.
     pub quality_stage: Option<QualityOutcome>,
+    /// How many extra minimizers (paper §3.3, §4) the mesh has.
+    pub extra_minimizers: usize,
     /// Wall time per stage.
     pub stages: Vec<StageTiming>,
     pub total_seconds: f64,

@@ -13,7 +13,7 @@ use crate::report::MeshResult;
 use crate::resources::{
     CellIndex, Domain, InputBoundary, RefineRequests, Settings, SolidInput, VertexCount,
 };
-use crate::systems::octree::{connect, minimize, quality, refine};
+use crate::systems::octree::{connect, extra_minimizer, minimize, quality, refine};
 use crate::systems::{adjust, balance};
 
 /// A pipeline with the default 3D systems in every stage, ready to [`Pipeline::run`].
@@ -35,6 +35,10 @@ pub fn pipeline(solid: Solid, options: &Options) -> Result<Pipeline> {
     pipeline.set_stage(Stage::Balance, balance::balance_tree);
     pipeline.set_stage(Stage::Adjust, adjust::adjust_grid_points);
     pipeline.set_stage(Stage::Minimize, minimize::minimize_octree);
+    pipeline.set_stage(
+        Stage::ExtraMinimizer,
+        extra_minimizer::extra_minimizers_octree,
+    );
     pipeline.set_stage(Stage::Connect, connect::connect_octree);
     if options.quality {
         pipeline.set_stage(Stage::Quality, quality::quality_octree);

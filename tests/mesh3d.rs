@@ -396,122 +396,122 @@ macro_rules! case {
     };
 }
 
-// 18980 tets.
+// 19248 tets.
 case! {
-    sphere_l4: Shape::Sphere, level 4, volume 0.02; // measured -1.119%
+    sphere_l4: Shape::Sphere, level 4, volume 0.02; // measured -1.099%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (22.836, 128.549) out (20.336, 128.566);
+    guard [] in (22.836, 127.982) out (22.827, 128.421);
     target [];
     topology [];
 }
 
-// 12840 tets.
+// 13108 tets.
 case! {
-    torus_l4: Shape::Torus, level 4, volume 0.07; // measured -6.520%; the tube is 2.8 cells across
+    torus_l4: Shape::Torus, level 4, volume 0.07; // measured -5.869%; the tube is 2.8 cells across
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (27.839, 127.284) out (21.651, 128.681);
+    guard [] in (27.839, 127.284) out (19.312, 128.681);
     target [];
     topology [];
 }
 
-// 10648 tets.
+// 10795 tets.
 case! {
-    ellipsoid_l4: Shape::Ellipsoid, level 4, volume 0.06; // measured -5.177%; 0.6 thick: 3.2 cells
+    ellipsoid_l4: Shape::Ellipsoid, level 4, volume 0.06; // measured -5.010%; 0.6 thick: 3.2 cells
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (15.61, 128.692) out (21.544, 128.607);
+    guard [] in (17.806, 128.724) out (25.025, 128.157);
     target [];
     topology [];
 }
 
-// 21428 tets.
+// 21696 tets.
 case! {
-    shell_l4: Shape::Shell, level 4, volume 0.02; // measured -0.401%
+    shell_l4: Shape::Shell, level 4, volume 0.02; // measured -0.595%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (22.567, 128.66) out (20.336, 128.694);
+    guard [] in (32.268, 127.579) out (22.827, 128.421);
     target [];
     topology [];
 }
 
-// 15951 tets.
+// 16080 tets.
 case! {
-    two_spheres_l4: Shape::TwoSpheres, level 4, volume 0.06; // measured -4.097%; cells 0.38, refined where pinched
+    two_spheres_l4: Shape::TwoSpheres, level 4, volume 0.06; // measured -4.075%; cells 0.38, refined where pinched
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (7.187, 133.432) out (8.272, 134.04);
-    target [ignore = "target not reached yet: measured interior [7.187, 133.432], exterior [8.272, 134.040]"];
+    guard [] in (6.567, 134.676) out (6.617, 133.514);
+    target [ignore = "target not reached yet: measured interior [6.567, 134.676], exterior [6.617, 133.514]"];
     topology [ignore = "the 2% gap is bridged by cells 10-20x wider: measured (chi, components) (2, 1), expected (4, 2)"];
 }
 
-// 19152 tets.
+// 20208 tets.
 case! {
-    rounded_cube_l4: Shape::RoundedCube, level 4, volume 0.02; // measured -0.754%
+    rounded_cube_l4: Shape::RoundedCube, level 4, volume 0.02; // measured -0.726%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (23.884, 125.377) out (18.818, 127.482);
+    guard [] in (23.884, 125.377) out (18.818, 127.623);
     target [];
     topology [];
 }
 
-// 83616 tets.
+// 85572 tets.
 case! {
-    sphere_l5: Shape::Sphere, level 5, volume 0.02; // measured -0.348%
+    sphere_l5: Shape::Sphere, level 5, volume 0.02; // measured -0.335%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (20.778, 128.705) out (22.097, 128.712);
+    guard [] in (22.624, 128.452) out (20.33, 128.699);
     target [];
     topology [];
 }
 
-// 51266 tets.
+// 51950 tets.
 case! {
-    torus_l5: Shape::Torus, level 5, volume 0.025; // measured -1.907%; the tube is 5.5 cells across
+    torus_l5: Shape::Torus, level 5, volume 0.025; // measured -1.737%; the tube is 5.5 cells across
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (20.65, 128.59) out (18.561, 128.671);
+    guard [] in (20.65, 128.75) out (19.992, 128.541);
     target [];
     topology [];
 }
 
-// 32766 tets.
+// 33186 tets.
 case! {
-    ellipsoid_l5: Shape::Ellipsoid, level 5, volume 0.02; // measured -1.375%
+    ellipsoid_l5: Shape::Ellipsoid, level 5, volume 0.02; // measured -1.238%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (20.924, 128.458) out (21.571, 128.693);
+    guard [] in (20.924, 128.477) out (23.628, 128.693);
     target [];
     topology [];
 }
 
-// 96092 tets.
+// 98316 tets.
 case! {
-    shell_l5: Shape::Shell, level 5, volume 0.02; // measured -0.238%
+    shell_l5: Shape::Shell, level 5, volume 0.02; // measured -0.226%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (20.336, 128.705) out (22.097, 128.712);
+    guard [] in (22.624, 128.452) out (20.33, 128.699);
     target [];
     topology [];
 }
 
-// 42726 tets.
+// 43394 tets.
 case! {
-    two_spheres_l5: Shape::TwoSpheres, level 5, volume 0.02; // measured -1.089%
+    two_spheres_l5: Shape::TwoSpheres, level 5, volume 0.02; // measured -0.946%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (18.516, 128.747) out (21.704, 128.735);
+    guard [] in (18.625, 128.591) out (23.365, 128.735);
     target [];
     topology [ignore = "the 2% gap is bridged by cells 10-20x wider: measured (chi, components) (2, 1), expected (4, 2)"];
 }
 
-// 93288 tets.
+// 93636 tets.
 case! {
-    rounded_cube_l5: Shape::RoundedCube, level 5, volume 0.02; // measured -0.264%
+    rounded_cube_l5: Shape::RoundedCube, level 5, volume 0.02; // measured -0.250%
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (20.208, 127.047) out (22.518, 127.889);
+    guard [] in (20.208, 127.047) out (20.205, 128.735);
     target [];
     topology [];
 }
@@ -536,32 +536,32 @@ case! {
     topology [];
 }
 
-// 36967 tets.
+// 37491 tets.
 case! {
     rotated_box_l5: Shape::RotatedBox, level 5, volume 0.03;
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (12.633, 128.715) out (12.973, 128.745);
+    guard [] in (15.689, 128.717) out (13.005, 128.737);
     target [];
     topology [];
 }
 
-// 120107 tets.
+// 126029 tets.
 case! {
     rotated_box_l6: Shape::RotatedBox, level 6, volume 0.02;
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (5.746, 158.63) out (6.509, 154.122);
-    target [ignore = "target not reached yet: measured interior [5.746, 158.630], exterior [6.509, 154.122]"];
+    guard [] in (5.746, 158.63) out (8.964, 153.173);
+    target [ignore = "target not reached yet: measured interior [5.746, 158.630], exterior [8.964, 153.173]"];
     topology [];
 }
 
-// 12116 tets.
+// 12168 tets.
 case! {
     l_block_l4: Shape::LBlock, level 4, volume 0.1;
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (22.557, 128.574) out (17.709, 128.695);
+    guard [] in (19.611, 128.574) out (13.494, 128.695);
     target [];
     topology [];
 }
@@ -576,23 +576,23 @@ case! {
     topology [];
 }
 
-// 129815 tets.
+// 131282 tets.
 case! {
     thin_plate_l6: Shape::ThinPlate, level 6, volume 0.05;
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (10.388, 131.384) out (12.556, 129.631);
-    target [ignore = "target not reached yet: measured interior [10.388, 131.384], exterior [12.556, 129.631]"];
+    guard [] in (12.519, 129.487) out (12.561, 128.75);
+    target [ignore = "target not reached yet: measured interior [12.519, 129.487], exterior [12.561, 128.750]"];
     topology [];
 }
 
-// 45651 tets.
+// 48932 tets.
 case! {
     thin_plate_l5: Shape::ThinPlate, level 5, volume 0.2;
     valid [];
     // Guard, not the target [12.04, 129.25].
-    guard [] in (8.953, 132.335) out (12.531, 130.705);
-    target [ignore = "target not reached yet: measured interior [8.953, 132.335], exterior [12.531, 130.705]"];
+    guard [] in (12.352, 130.141) out (13.192, 128.705);
+    target [ignore = "target not reached yet: measured interior [12.352, 130.141], exterior [13.192, 128.705]"];
     topology [];
 }
 
@@ -633,5 +633,46 @@ fn measure_all() {
         }
         let _ = outcome(Shape::Sphere, level, Region3::Interior);
         let _ = outcome(Shape::Sphere, level, Region3::Exterior);
+    }
+}
+
+/// Extra minimizers (paper §4, DESIGN.md §2): on smooth shapes the stage inserts some, every
+/// mesh stays valid, and the construction (before the quality stage) has fewer tets outside
+/// [12.04°, 129.25°] than without them. A no-op stage fails this.
+#[test]
+fn extra_minimizers_reduce_construction_slivers() {
+    for shape in [Shape::Sphere, Shape::Torus, Shape::Ellipsoid] {
+        let outside_before = |extra: bool| {
+            let options = Options {
+                extra_minimizers: extra,
+                ..options(5, Region3::Both)
+            };
+            let result = dcmesh::tet::mesh_surface(shape.surface(), &options).unwrap();
+            let check = result.check();
+            check.assert_valid();
+            assert!(
+                check.tiling_error.is_some(),
+                "{}: tiling not measured",
+                shape.name()
+            );
+            let q = result.quality.expect("quality stage ran");
+            (
+                result.extra_minimizers,
+                q.interior_before.outside + q.exterior_before.outside,
+            )
+        };
+        let (inserted, with) = outside_before(true);
+        let (none, without) = outside_before(false);
+        eprintln!(
+            "{}: {inserted} extra minimizers, {with} tets outside before quality ({without} without)",
+            shape.name()
+        );
+        assert_eq!(none, 0);
+        assert!(inserted > 0, "{}: no extra minimizer", shape.name());
+        assert!(
+            with < without,
+            "{}: {with} tets outside before quality with extra minimizers, {without} without",
+            shape.name()
+        );
     }
 }

@@ -110,7 +110,7 @@ fn cell_scores(samples: &[GridSample], m: DVec3, extra: DVec3, mask: u32) -> Sma
 }
 
 /// Leximin comparison: is `a` strictly better than `b`?
-fn better(a: &[f64], b: &[f64]) -> bool {
+pub(crate) fn better(a: &[f64], b: &[f64]) -> bool {
     for (x, y) in a.iter().zip(b) {
         if (x - y).abs() > 1e-9 {
             return x > y;
@@ -282,20 +282,7 @@ enum Outcome {
 /// leaves those when extra minimizers are on), where they make every triangle positive; such a
 /// cell that cannot be repaired is refined on the next run.
 pub fn extra_minimizers_quadtree(world: &mut World) {
-    // A rerun starts from cells without extra sides (the minimize stage has just replaced
-    // every minimizer).
-    let stale: Vec<Entity> = world
-        .query_filtered::<Entity, With<ExtraSides>>()
-        .iter(world)
-        .collect();
-    for e in stale {
-        world.entity_mut(e).remove::<ExtraSides>();
-    }
-    if !world
-        .resource::<crate::resources::Settings>()
-        .0
-        .extra_minimizers
-    {
+    if !clear_extra_sides(world) {
         return;
     }
     QuadCells::refresh(world);
@@ -370,6 +357,28 @@ pub fn extra_minimizers_quadtree(world: &mut World) {
         }
     }
     world.resource_mut::<RefineRequests>().0.extend(refine);
+    spawn_extra_minimizers(world, &chosen);
+}
+
+/// Removes the extra sides of an earlier run (the minimize stage has just replaced every
+/// minimizer, so a rerun starts from cells without them); false when extra minimizers are off.
+pub fn clear_extra_sides(world: &mut World) -> bool {
+    let stale: Vec<Entity> = world
+        .query_filtered::<Entity, With<ExtraSides>>()
+        .iter(world)
+        .collect();
+    for e in stale {
+        world.entity_mut(e).remove::<ExtraSides>();
+    }
+    world
+        .resource::<crate::resources::Settings>()
+        .0
+        .extra_minimizers
+}
+
+/// Spawns the chosen extra minimizers, each (cell, its primary minimizer, position, sides), as
+/// new mesh vertices numbered after the existing ones.
+pub fn spawn_extra_minimizers(world: &mut World, chosen: &[(Entity, Entity, DVec3, u32)]) {
     let first = world.resource::<VertexCount>().0;
     let extras: Vec<Entity> = world
         .spawn_batch(

@@ -20,13 +20,18 @@ use glam::DVec3;
 use rayon::prelude::*;
 use smallvec::SmallVec;
 
-use crate::components::{Cell, CellKey, CellMinimizers, GridKey, Position, Sign, VertexId};
+use crate::components::{
+    Cell, CellKey, CellMinimizers, ExtraSides, GridKey, Position, Sign, VertexId,
+};
 use crate::mesh::{Region, TetMesh};
 use crate::resources::{CellIndex, Domain, InputBoundary, MeshOutput, VertexCount};
 use crate::systems::minimize::CellClass;
 use crate::systems::{GridSample, GridView};
 
-use super::{Side, across_face, dihedral_score, edge_quadrants, face_polygon, orient3};
+use super::{
+    Side, across_face, dihedral_score, edge_quadrants, face_centre, face_polygon, orient3,
+    side_across_segment,
+};
 
 fn region_of(sign: Sign) -> Region {
     match sign {
@@ -54,20 +59,11 @@ pub fn classify_signs(signs: impl Iterator<Item = Sign>) -> CellClass {
 /// see all of them, since its cone reaches every one.
 pub fn cell_samples(grid: &GridView, key: CellKey) -> SmallVec<[GridSample; 26]> {
     let mut keys: SmallVec<[GridKey; 32]> = SmallVec::new();
-    let half = key.size() / 2;
     for side in Side::ALL {
         keys.extend(face_polygon(key, side, |k| grid.contains(k)));
-        if half > 0 {
-            let mut centre = key.origin;
-            centre[(side.axis + 1) % 3] += half;
-            centre[(side.axis + 2) % 3] += half;
-            if side.positive {
-                centre[side.axis] += key.size();
-            }
-            let centre = GridKey::new(centre);
-            if grid.contains(centre) {
-                keys.push(centre);
-            }
+        let centre = face_centre(key, side);
+        if key.size() > 1 && grid.contains(centre) {
+            keys.push(centre);
         }
     }
     keys.sort_unstable();
@@ -77,15 +73,15 @@ pub fn cell_samples(grid: &GridView, key: CellKey) -> SmallVec<[GridSample; 26]>
 
 /// A vertex of an element: its mesh index, position, and reference position on the
 /// unadjusted grid (for orientation).
-#[derive(Clone, Copy)]
-struct Vtx {
-    id: u32,
-    at: DVec3,
-    reference: DVec3,
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Vtx {
+    pub id: u32,
+    pub at: DVec3,
+    pub reference: DVec3,
 }
 
-/// Appends the tet with its vertices ordered so that the reference tet is positive.
-fn push_tet(out: &mut Vec<([u32; 4], Region)>, mut v: [Vtx; 4], region: Region) {
+/// The tet with its vertices ordered so that the reference tet is positive.
+pub(super) fn oriented(mut v: [Vtx; 4]) -> [Vtx; 4] {
     if orient3(
         v[0].reference,
         v[1].reference,
@@ -95,7 +91,12 @@ fn push_tet(out: &mut Vec<([u32; 4], Region)>, mut v: [Vtx; 4], region: Region) 
     {
         v.swap(0, 1);
     }
-    out.push((v.map(|x| x.id), region));
+    v
+}
+
+/// Appends the tet with its vertices ordered so that the reference tet is positive.
+fn push_tet(out: &mut Vec<([u32; 4], Region)>, v: [Vtx; 4], region: Region) {
+    out.push((oriented(v).map(|x| x.id), region));
 }
 
 /// New vertices (ghosts on the root box, points on the surface for split faces) made by one
@@ -118,7 +119,9 @@ pub fn connect_octree(world: &mut World) {
         let world: &World = world;
         let grid = GridView::new(world);
         let index = world.resource::<CellIndex>();
-        let mut query = world.try_query::<(&Cell, &CellMinimizers)>().unwrap();
+        let mut query = world
+            .try_query::<(&Cell, &CellMinimizers, Option<&ExtraSides>)>()
+            .unwrap();
         let cells: Vec<_> = query.iter(world).collect();
         let minimizer = |e: Entity| {
             let entity = world.entity(e);
@@ -130,7 +133,7 @@ pub fn connect_octree(world: &mut World) {
         // Every cell's class once: faces look at both sides.
         let classes: rustc_hash::FxHashMap<CellKey, CellClass> = cells
             .par_iter()
-            .map(|(cell, _)| {
+            .map(|(cell, _, _)| {
                 (
                     cell.key,
                     classify_signs(cell_samples(&grid, cell.key).iter().map(|s| s.sign)),
@@ -140,7 +143,7 @@ pub fn connect_octree(world: &mut World) {
         let class_of = |key: CellKey| classes[&key];
         let outputs: Vec<CellOutput> = cells
             .par_iter()
-            .map(|&(cell, minimizers)| {
+            .map(|&(cell, minimizers, extra_sides)| {
                 let mut out = CellOutput {
                     tets: Vec::new(),
                     new_vertices: Vec::new(),
@@ -151,6 +154,18 @@ pub fn connect_octree(world: &mut World) {
                     id: m_id,
                     at: m,
                     reference: domain.cell_center(cell.key),
+                };
+                // The extra minimizer and the sides coned to it (DESIGN.md §2).
+                let (extra, extra_mask) = match (minimizers.extra, extra_sides) {
+                    (Some(e), Some(sides)) => {
+                        let (at, id) = minimizer(e);
+                        (Some(Vtx { id, at, ..me }), sides.0)
+                    }
+                    _ => (None, 0),
+                };
+                let apex_for = |side: Side| match extra {
+                    Some(x) if extra_mask >> side.index() & 1 == 1 => x,
+                    _ => me,
                 };
                 let my_class = class_of(cell.key);
                 for side in Side::ALL {
@@ -185,7 +200,12 @@ pub fn connect_octree(world: &mut World) {
                                 continue;
                             }
                             let their = world.get::<CellMinimizers>(entity).unwrap();
-                            let (at, id) = minimizer(their.primary);
+                            let their_mask = world.get::<ExtraSides>(entity).map_or(0, |s| s.0);
+                            let apex = match their.extra {
+                                Some(x) if their_mask >> side.opposite().index() & 1 == 1 => x,
+                                _ => their.primary,
+                            };
+                            let (at, id) = minimizer(apex);
                             (
                                 Vtx {
                                     id,
@@ -229,7 +249,7 @@ pub fn connect_octree(world: &mut World) {
                         };
                         for k in 0..n {
                             let (p, q) = (vtx(&polygon[k]), vtx(&polygon[(k + 1) % n]));
-                            push_tet(&mut out.tets, [p, q, f, me], region_of(a));
+                            push_tet(&mut out.tets, [p, q, f, apex_for(side)], region_of(a));
                             push_tet(&mut out.tets, [p, q, f, other], region_of(b));
                         }
                         continue;
@@ -259,8 +279,15 @@ pub fn connect_octree(world: &mut World) {
                                 continue;
                             }
                         };
-                        push_tet(&mut out.tets, [vtx(a), vtx(b), me, other], region);
+                        push_tet(
+                            &mut out.tets,
+                            [vtx(a), vtx(b), apex_for(side), other],
+                            region,
+                        );
                     }
+                }
+                if let Some(x) = extra {
+                    push_fillers(&mut out.tets, &grid, &domain, cell.key, me, x, extra_mask);
                 }
                 out
             })
@@ -313,6 +340,42 @@ pub fn connect_octree(world: &mut World) {
         elements,
         regions,
     }));
+}
+
+/// The filler tets (m, m', e) of a cell whose sides in `mask` are coned to its extra minimizer
+/// m': one per boundary segment e between a side in the mask and one outside it. Seen from m',
+/// a filler lies towards its masked side, so on the reference grid m' stands at that side's
+/// centre. The stage that chose the mask only takes sides whose segments all have one region.
+fn push_fillers(
+    out: &mut Vec<([u32; 4], Region)>,
+    grid: &GridView,
+    domain: &Domain,
+    key: CellKey,
+    m: Vtx,
+    extra: Vtx,
+    mask: u32,
+) {
+    for side in Side::ALL.into_iter().filter(|s| mask >> s.index() & 1 == 1) {
+        let polygon = face_polygon(key, side, |k| grid.contains(k));
+        let toward = Vtx {
+            reference: domain.position(face_centre(key, side)),
+            ..extra
+        };
+        for k in 0..polygon.len() {
+            let (a, b) = (polygon[k], polygon[(k + 1) % polygon.len()]);
+            if mask >> side_across_segment(key, side, a, b).index() & 1 == 1 {
+                continue;
+            }
+            let (a, b) = (grid.get(a).unwrap(), grid.get(b).unwrap());
+            let sign = if a.sign.is_zero() { b.sign } else { a.sign };
+            let vtx = |s: &GridSample| Vtx {
+                id: s.vertex,
+                at: s.position,
+                reference: domain.position(s.key),
+            };
+            push_tet(out, [m, toward, vtx(&a), vtx(&b)], region_of(sign));
+        }
+    }
 }
 
 /// The tet from an end of a sign-change edge to a base triangle (ring indices in

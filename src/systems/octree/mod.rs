@@ -5,6 +5,7 @@
 //! [`crate::systems`]; the files here hold what differs in 3D.
 
 pub mod connect;
+pub mod extra_minimizer;
 pub mod flips;
 pub mod minimize;
 pub mod quality;
@@ -51,6 +52,19 @@ impl Side {
             positive: true,
         },
     ];
+
+    /// Position in [`Side::ALL`]: the bit of this side in a side mask.
+    pub fn index(self) -> usize {
+        self.axis * 2 + self.positive as usize
+    }
+
+    /// The side facing the other way.
+    pub fn opposite(self) -> Side {
+        Side {
+            axis: self.axis,
+            positive: !self.positive,
+        }
+    }
 
     /// Unit outward normal.
     pub fn normal(self) -> DVec3 {
@@ -102,6 +116,33 @@ pub fn face_polygon(
         })
         .map(|(_, &(u, v))| at(u, v))
         .collect()
+}
+
+/// The centre of a cell's side (a grid point only where four finer cells meet on it).
+pub fn face_centre(key: CellKey, side: Side) -> GridKey {
+    let half = key.size() / 2;
+    let mut centre = key.origin;
+    centre[(side.axis + 1) % 3] += half;
+    centre[(side.axis + 2) % 3] += half;
+    if side.positive {
+        centre[side.axis] += key.size();
+    }
+    GridKey::new(centre)
+}
+
+/// The other side of the cell that holds the boundary segment (p, q) of `side`'s polygon: the
+/// side whose plane both ends lie on.
+pub fn side_across_segment(key: CellKey, side: Side, p: GridKey, q: GridKey) -> Side {
+    let (p, q) = (p.coords(), q.coords());
+    for axis in (0..3).filter(|&a| a != side.axis) {
+        for positive in [false, true] {
+            let plane = key.origin[axis] + if positive { key.size() } else { 0 };
+            if p[axis] == plane && q[axis] == plane {
+                return Side { axis, positive };
+            }
+        }
+    }
+    unreachable!("segment {p:?}-{q:?} is not on the boundary of {side:?} of {key:?}")
 }
 
 /// A finest-unit point just across `side`, at the side's lowest corner: the leaf containing it
@@ -171,8 +212,17 @@ pub fn orient3(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
 /// normals and only converts the two extremes to angles (the checker's
 /// [`crate::check::dihedral_angles`] is the reference; a test keeps the two in step).
 pub fn dihedral_score(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
+    match dihedral_extremes(a, b, c, d) {
+        Some((lo, hi)) => (lo - crate::TET_MIN_DIHEDRAL).min(crate::TET_MAX_DIHEDRAL - hi),
+        None => -180.0,
+    }
+}
+
+/// The smallest and largest dihedral angle of a positive tetrahedron, in degrees; `None` when
+/// it is inverted or flat. Fast: see [`dihedral_score`].
+pub fn dihedral_extremes(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> Option<(f64, f64)> {
     if orient3(a, b, c, d) <= 0.0 {
-        return -180.0;
+        return None;
     }
     let na = (c - b).cross(d - b).normalize_or_zero();
     let nb = (d - a).cross(c - a).normalize_or_zero();
@@ -189,9 +239,7 @@ pub fn dihedral_score(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
     ];
     let largest = cosines.iter().copied().fold(-1.0, f64::max).min(1.0);
     let smallest = cosines.iter().copied().fold(1.0, f64::min).max(-1.0);
-    let lo = largest.acos().to_degrees();
-    let hi = smallest.acos().to_degrees();
-    (lo - crate::TET_MIN_DIHEDRAL).min(crate::TET_MAX_DIHEDRAL - hi)
+    Some((largest.acos().to_degrees(), smallest.acos().to_degrees()))
 }
 
 #[cfg(test)]

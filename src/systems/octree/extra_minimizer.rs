@@ -1,0 +1,562 @@
+//! Extra-minimizer stage (3D, paper §4, DESIGN.md §2): where a boundary cell's minimizer m lies
+//! farther than a quarter of the cell's side from its centre, a second minimizer m' inside the
+//! sphere of that radius around the centre may take over a set F of the cell's sides. The cones
+//! over F then start at m', and every boundary segment e of F adds the filler tet (m, m', e).
+//!
+//! The choice is scored as a whole, as in 2D (DESIGN.md §2a: unscored fillers were the
+//! inversions of the literal rule): every tet that F and m' change (the cones over the sides
+//! that may switch and the fillers) is scored, and a choice is kept only when the sorted
+//! scores beat m alone (leximin), which keeps every one of them positive. m' is tried at the
+//! centre and at points on two spheres around it.
+//!
+//! A side may switch only when the cone tets on it stay in one region and their other apex is
+//! fixed: every segment of the side has an end off the surface and all those ends have one
+//! sign, no sign-change edge lies on it (the pyramids there need m on the surface), and every
+//! cell across it keeps its minimizer near its centre (so it never takes an extra minimizer of
+//! its own). Cells thus decide independently and in parallel, and the interface between the
+//! regions is unchanged.
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use rayon::prelude::*;
+use smallvec::SmallVec;
+
+use crate::components::{Cell, CellKey, CellMinimizers, Minimizer, Position, Sign};
+use crate::resources::{CellIndex, Domain};
+use crate::systems::extra_minimizer::{better, clear_extra_sides, spawn_extra_minimizers};
+use crate::systems::quality::SCORE_MARGIN;
+use crate::systems::{GridSample, GridView};
+
+use super::connect::{Vtx, oriented};
+use super::{
+    Side, across_face, dihedral_extremes, dihedral_score, face_centre, face_polygon,
+    side_across_segment,
+};
+use crate::{TET_MAX_DIHEDRAL, TET_MIN_DIHEDRAL};
+
+/// A tet that the choice changes, oriented on the reference grid, with the slot of the
+/// vertex that becomes m' (the cell's own apex in a cone tet, m' in a filler).
+#[derive(Clone, Copy, Debug)]
+struct Changing {
+    at: [DVec3; 4],
+    slot: usize,
+}
+
+impl Changing {
+    /// Orients `v` on the reference grid and remembers where vertex `moving` went.
+    fn new(v: [Vtx; 4], moving: usize) -> Changing {
+        let marked = {
+            let mut v = v;
+            v[moving].id = u32::MAX;
+            oriented(v)
+        };
+        Changing {
+            at: marked.map(|x| x.at),
+            slot: marked.iter().position(|x| x.id == u32::MAX).unwrap(),
+        }
+    }
+
+    /// The smallest and largest dihedral angle with `apex` in the moving slot (`None`:
+    /// inverted).
+    fn extremes(&self, apex: DVec3) -> Option<(f64, f64)> {
+        let mut v = self.at;
+        v[self.slot] = apex;
+        dihedral_extremes(v[0], v[1], v[2], v[3])
+    }
+
+    /// The score as it stands (with m).
+    fn score_now(&self) -> f64 {
+        dihedral_score(self.at[0], self.at[1], self.at[2], self.at[3])
+    }
+}
+
+/// A side of a lopsided cell that m' may take.
+#[derive(Debug)]
+struct Switchable {
+    side: Side,
+    sign: Sign,
+    /// Its cone tets, with m in the moving slot.
+    cones: SmallVec<[Changing; 16]>,
+    /// Its boundary segments: the filler each would make, and the other side at the segment.
+    fillers: SmallVec<[(Changing, Side); 8]>,
+}
+
+/// What the stage needs of a leaf: its key, minimizer, and whether it may take an extra one.
+#[derive(Clone, Copy)]
+struct Leaf {
+    key: CellKey,
+    m: DVec3,
+    lopsided: bool,
+}
+
+/// True when the cell's minimizer lies on the surface farther than a quarter side from the
+/// centre: the paper's condition for an extra minimizer.
+fn is_lopsided(domain: &Domain, key: CellKey, m: DVec3, on_boundary: bool) -> bool {
+    on_boundary && (m - domain.cell_center(key)).length() > domain.cell_size(key) * 0.25
+}
+
+/// The side of `cell` that m' may take, with its tets, or `None`.
+fn switchable(
+    grid: &GridView,
+    domain: &Domain,
+    leaf_at: &impl Fn([u32; 3], u8) -> Option<Leaf>,
+    cell: Leaf,
+    side: Side,
+) -> Option<Switchable> {
+    let key = cell.key;
+    let ring: SmallVec<[GridSample; 8]> = face_polygon(key, side, |k| grid.contains(k))
+        .iter()
+        .map(|&k| grid.get(k))
+        .collect::<Option<_>>()?;
+    // One region for every segment: an end off the surface, and one sign off it.
+    let mut sign = None;
+    for k in 0..ring.len() {
+        let (a, b) = (ring[k].sign, ring[(k + 1) % ring.len()].sign);
+        for s in [a, b].into_iter().filter(|s| !s.is_zero()) {
+            if sign.is_some_and(|t| t != s) {
+                return None;
+            }
+            sign = Some(s);
+        }
+        if a.is_zero() && b.is_zero() {
+            return None;
+        }
+    }
+    let sign = sign?;
+    let vtx = |s: &GridSample| Vtx {
+        id: s.vertex,
+        at: s.position,
+        reference: domain.position(s.key),
+    };
+    let me = Vtx {
+        id: 0,
+        at: cell.m,
+        reference: domain.cell_center(key),
+    };
+    // The other apex of each segment's cone tet, fixed.
+    let mut cones = SmallVec::new();
+    let mut cone = |p: &GridSample, q: &GridSample, other: Vtx| {
+        cones.push(Changing::new([vtx(p), vtx(q), me, other], 2));
+    };
+    match across_face(key, side) {
+        None => {
+            let (lo, hi) = domain.cell_box(key);
+            let mut ghost = (lo + hi) * 0.5;
+            ghost[side.axis] = if side.positive {
+                hi[side.axis]
+            } else {
+                lo[side.axis]
+            };
+            let ghost = Vtx {
+                id: 1,
+                at: ghost,
+                reference: ghost,
+            };
+            for k in 0..ring.len() {
+                cone(&ring[k], &ring[(k + 1) % ring.len()], ghost);
+            }
+        }
+        Some(point) => {
+            let neighbour = leaf_at(point, key.level)?;
+            if neighbour.key.level <= key.level {
+                if neighbour.lopsided {
+                    return None;
+                }
+                let other = Vtx {
+                    id: 1,
+                    at: neighbour.m,
+                    reference: domain.cell_center(neighbour.key),
+                };
+                for k in 0..ring.len() {
+                    cone(&ring[k], &ring[(k + 1) % ring.len()], other);
+                }
+            } else {
+                // Four finer cells: each cones its quarter, through the side's centre.
+                let centre = grid.get(face_centre(key, side))?;
+                if centre.sign != sign {
+                    return None;
+                }
+                let half = key.size() / 2;
+                let (u, v) = ((side.axis + 1) % 3, (side.axis + 2) % 3);
+                for (du, dv) in [(0, 0), (half, 0), (0, half), (half, half)] {
+                    let mut p = point;
+                    p[u] += du;
+                    p[v] += dv;
+                    let fine = leaf_at(p, key.level + 1)?;
+                    if fine.lopsided || fine.key.level != key.level + 1 {
+                        return None;
+                    }
+                    let other = Vtx {
+                        id: 1,
+                        at: fine.m,
+                        reference: domain.cell_center(fine.key),
+                    };
+                    let quarter: SmallVec<[GridSample; 8]> =
+                        face_polygon(fine.key, side.opposite(), |k| grid.contains(k))
+                            .iter()
+                            .map(|&k| grid.get(k))
+                            .collect::<Option<_>>()?;
+                    for k in 0..quarter.len() {
+                        cone(&quarter[k], &quarter[(k + 1) % quarter.len()], other);
+                    }
+                }
+            }
+        }
+    }
+    let toward = Vtx {
+        id: 0,
+        at: cell.m,
+        reference: domain.position(face_centre(key, side)),
+    };
+    let fillers = (0..ring.len())
+        .map(|k| {
+            let (p, q) = (&ring[k], &ring[(k + 1) % ring.len()]);
+            let filler = Changing::new([me, toward, vtx(p), vtx(q)], 1);
+            (filler, side_across_segment(key, side, p.key, q.key))
+        })
+        .collect();
+    Some(Switchable {
+        side,
+        sign,
+        cones,
+        fillers,
+    })
+}
+
+/// Candidate positions of m': the centre and two spheres of 14 points (axes and diagonals)
+/// inside the sphere of radius side/4.
+fn candidates(center: DVec3, size: f64) -> SmallVec<[DVec3; 29]> {
+    let mut out = SmallVec::new();
+    out.push(center);
+    let d = 1.0 / 3f64.sqrt();
+    let mut directions: SmallVec<[DVec3; 14]> = SmallVec::new();
+    for axis in [DVec3::X, DVec3::Y, DVec3::Z] {
+        directions.extend([axis, -axis]);
+    }
+    for x in [-d, d] {
+        for y in [-d, d] {
+            for z in [-d, d] {
+                directions.push(DVec3::new(x, y, z));
+            }
+        }
+    }
+    for radius in [0.12, 0.22] {
+        out.extend(directions.iter().map(|&u| center + u * (radius * size)));
+    }
+    out
+}
+
+/// The best (m', side mask) for a lopsided cell given its switchable sides, if it beats m.
+fn choose(sides: &[Switchable], center: DVec3, size: f64) -> Option<(DVec3, u32)> {
+    let now: SmallVec<[f64; 64]> = sides
+        .iter()
+        .flat_map(|s| s.cones.iter().map(Changing::score_now))
+        .collect();
+    let sorted = |mut v: SmallVec<[f64; 64]>| {
+        v.sort_unstable_by(f64::total_cmp);
+        v
+    };
+    let baseline = sorted(now);
+    if baseline.first().is_none_or(|&w| w >= 0.0) {
+        return None;
+    }
+    // The changed tets' extreme angles may not get worse at either end.
+    let (lowest, highest) = sides
+        .iter()
+        .flat_map(|s| s.cones.iter().map(|t| t.extremes(t.at[t.slot])))
+        .fold((180.0f64, 0.0f64), |(lo, hi), e| match e {
+            Some((a, b)) => (lo.min(a), hi.max(b)),
+            None => (0.0, 180.0),
+        });
+    let positions = candidates(center, size);
+    let mut best: Option<(SmallVec<[f64; 64]>, DVec3, u32)> = None;
+    for subset in 1u32..(1 << sides.len()) {
+        let chosen = || {
+            sides
+                .iter()
+                .enumerate()
+                .filter(move |(i, _)| subset >> i & 1 == 1)
+                .map(|(_, s)| s)
+        };
+        let mut signs = chosen().map(|s| s.sign);
+        let first = signs.next().unwrap();
+        if signs.any(|s| s != first) {
+            continue;
+        }
+        let mask = chosen().fold(0u32, |acc, s| acc | 1 << s.side.index());
+        // Scores that m' does not change: the cones of the sides that stay with m.
+        let fixed: SmallVec<[f64; 64]> = sides
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| subset >> i & 1 == 0)
+            .flat_map(|(_, s)| s.cones.iter().map(Changing::score_now))
+            .collect();
+        let moving: SmallVec<[Changing; 32]> = chosen()
+            .flat_map(|s| {
+                s.cones.iter().copied().chain(
+                    s.fillers
+                        .iter()
+                        .filter(|(_, other)| mask >> other.index() & 1 == 0)
+                        .map(|&(f, _)| f),
+                )
+            })
+            .collect();
+        let fixed_worst = fixed.iter().copied().fold(f64::INFINITY, f64::min);
+        for &extra in &positions {
+            let reference = best.as_ref().map_or(&baseline, |b| &b.0);
+            let floor = reference
+                .first()
+                .map_or(-180.0, |&w| (w - SCORE_MARGIN).max(-179.0));
+            if fixed_worst < floor {
+                break;
+            }
+            let mut scores = fixed.clone();
+            let mut passes = true;
+            for t in &moving {
+                let Some((lo, hi)) = t.extremes(extra) else {
+                    passes = false;
+                    break;
+                };
+                let score = (lo - TET_MIN_DIHEDRAL).min(TET_MAX_DIHEDRAL - hi);
+                if score < floor || lo < lowest || hi > highest {
+                    passes = false;
+                    break;
+                }
+                scores.push(score);
+            }
+            if !passes {
+                continue;
+            }
+            let scores = sorted(scores);
+            if better(&scores, reference) {
+                best = Some((scores, extra, mask));
+            }
+        }
+    }
+    best.map(|(_, extra, mask)| (extra, mask))
+}
+
+/// Adds extra minimizers to the lopsided boundary cells where they improve the angles.
+pub fn extra_minimizers_octree(world: &mut World) {
+    if !clear_extra_sides(world) {
+        return;
+    }
+    let domain = *world.resource::<Domain>();
+    let chosen: Vec<(Entity, Entity, DVec3, u32)> = {
+        let world: &World = world;
+        let grid = GridView::new(world);
+        let index = world.resource::<CellIndex>();
+        let leaf_of = |key: CellKey, e: Entity| {
+            let minimizers = world.get::<CellMinimizers>(e)?;
+            let primary = world.entity(minimizers.primary);
+            let m = primary.get::<Position>()?.0;
+            let on_boundary = primary.get::<Minimizer>()?.on_boundary;
+            Some((
+                minimizers.primary,
+                Leaf {
+                    key,
+                    m,
+                    lopsided: is_lopsided(&domain, key, m, on_boundary),
+                },
+            ))
+        };
+        let leaf_at = |p: [u32; 3], hint: u8| {
+            let (key, e) = index.leaf_at(p, hint)?;
+            leaf_of(key, e).map(|(_, leaf)| leaf)
+        };
+        let mut query = world.try_query::<(Entity, &Cell)>().unwrap();
+        let cells: Vec<(Entity, CellKey)> = query.iter(world).map(|(e, c)| (e, c.key)).collect();
+        cells
+            .par_iter()
+            .filter_map(|&(entity, key)| {
+                let (primary, leaf) = leaf_of(key, entity)?;
+                if !leaf.lopsided {
+                    return None;
+                }
+                let sides: SmallVec<[Switchable; 6]> = Side::ALL
+                    .into_iter()
+                    .filter_map(|side| switchable(&grid, &domain, &leaf_at, leaf, side))
+                    .collect();
+                if sides.is_empty() {
+                    return None;
+                }
+                let (extra, mask) = choose(&sides, domain.cell_center(key), domain.cell_size(key))?;
+                Some((entity, primary, extra, mask))
+            })
+            .collect()
+    };
+    spawn_extra_minimizers(world, &chosen);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::components::GridKey;
+    use crate::systems::octree::orient3;
+
+    fn signed_volume(v: [DVec3; 4]) -> f64 {
+        (v[1] - v[0]).dot((v[2] - v[0]).cross(v[3] - v[0])) / 6.0
+    }
+
+    /// The unit cube's top side (+z) as a switchable side with its four cone tets to the
+    /// centre of the cell above, m low in the cell and the fillers towards the four sides.
+    fn top_side(m: DVec3) -> Switchable {
+        cube_side(
+            Side {
+                axis: 2,
+                positive: true,
+            },
+            m,
+        )
+    }
+
+    /// A side of the unit cube as a switchable side, coned to m and to the centre of the
+    /// same-size cell across it, with its fillers.
+    fn cube_side(side: Side, m: DVec3) -> Switchable {
+        let key = CellKey::ROOT.children(3).next().unwrap();
+        let domain = Domain {
+            dim: 3,
+            origin: DVec3::ZERO,
+            root_size: 2.0,
+        };
+        let ring: Vec<(GridKey, Vtx)> = face_polygon(key, side, |_| false)
+            .iter()
+            .map(|&k| {
+                let p = domain.position(k);
+                (
+                    k,
+                    Vtx {
+                        id: 10,
+                        at: p,
+                        reference: p,
+                    },
+                )
+            })
+            .collect();
+        let me = Vtx {
+            id: 0,
+            at: m,
+            reference: domain.cell_center(key),
+        };
+        let above = DVec3::splat(0.5) + side.normal();
+        let other = Vtx {
+            id: 1,
+            at: above,
+            reference: above,
+        };
+        let toward = Vtx {
+            reference: domain.position(face_centre(key, side)),
+            ..me
+        };
+        let n = ring.len();
+        Switchable {
+            side,
+            sign: Sign::Inside,
+            cones: (0..n)
+                .map(|k| Changing::new([ring[k].1, ring[(k + 1) % n].1, me, other], 2))
+                .collect(),
+            fillers: (0..n)
+                .map(|k| {
+                    let (p, q) = (ring[k], ring[(k + 1) % n]);
+                    (
+                        Changing::new([me, toward, p.1, q.1], 1),
+                        side_across_segment(key, side, p.0, q.0),
+                    )
+                })
+                .collect(),
+        }
+    }
+
+    /// The fillers close the gap exactly: the cones from m hold the same signed volume as the
+    /// cones from m' plus the fillers, wherever m' is (the orientation is combinatorial).
+    #[test]
+    fn fillers_close_the_gap_between_the_cones() {
+        let m = DVec3::new(0.45, 0.55, 0.08);
+        let side = top_side(m);
+        let at = |t: &Changing, apex: DVec3| {
+            let mut v = t.at;
+            v[t.slot] = apex;
+            v
+        };
+        for extra in candidates(DVec3::splat(0.5), 1.0) {
+            let before: f64 = side.cones.iter().map(|t| signed_volume(t.at)).sum();
+            let after: f64 = side
+                .cones
+                .iter()
+                .map(|t| signed_volume(at(t, extra)))
+                .chain(
+                    side.fillers
+                        .iter()
+                        .map(|(f, _)| signed_volume(at(f, extra))),
+                )
+                .sum();
+            assert!(
+                (before - after).abs() < 1e-12,
+                "{before} vs {after} at {extra}"
+            );
+        }
+        // And every filler is positive for m' at the centre.
+        for (f, _) in &side.fillers {
+            let v = at(f, DVec3::splat(0.5));
+            assert!(orient3(v[0], v[1], v[2], v[3]) > 0.0);
+        }
+    }
+
+    #[test]
+    fn candidates_stay_inside_the_quarter_sphere() {
+        let centre = DVec3::new(1.0, -2.0, 3.0);
+        let points = candidates(centre, 0.5);
+        assert_eq!(points[0], centre);
+        assert!(points.iter().all(|p| (*p - centre).length() < 0.5 * 0.25));
+    }
+
+    /// With m in a corner of the cell (the surface cuts that corner off), the cones over the
+    /// three far sides are slivers; m' takes all three, and every tet it changes is positive
+    /// and better than the worst before.
+    #[test]
+    fn lopsided_cell_hands_its_far_sides_to_the_extra_minimizer() {
+        let m = DVec3::splat(0.05);
+        let sides: Vec<Switchable> = Side::ALL
+            .into_iter()
+            .filter(|s| s.positive)
+            .map(|s| cube_side(s, m))
+            .collect();
+        let changed = |extra: DVec3, mask: u32| {
+            sides
+                .iter()
+                .filter(|s| mask >> s.side.index() & 1 == 1)
+                .flat_map(|s| {
+                    s.cones.iter().copied().chain(
+                        s.fillers
+                            .iter()
+                            .filter(|(_, other)| mask >> other.index() & 1 == 0)
+                            .map(|&(f, _)| f),
+                    )
+                })
+                .map(|t| {
+                    let mut v = t.at;
+                    v[t.slot] = extra;
+                    dihedral_score(v[0], v[1], v[2], v[3])
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let worst_before = changed(m, 0b101010);
+        assert!(worst_before < 0.0, "{worst_before}");
+        let (extra, mask) = choose(&sides, DVec3::splat(0.5), 1.0).expect("an extra minimizer");
+        assert_eq!(mask, 0b101010, "the three far sides");
+        assert!((extra - DVec3::splat(0.5)).length() < 0.25);
+        let worst_after = changed(extra, mask);
+        assert!(
+            worst_after > worst_before,
+            "{worst_after} vs {worst_before}"
+        );
+        assert!(worst_after > -180.0);
+    }
+
+    /// A cell whose cones are all inside the range keeps its single minimizer.
+    #[test]
+    fn good_cell_keeps_its_minimizer() {
+        let m = DVec3::new(0.5, 0.5, 0.2);
+        assert_eq!(choose(&[top_side(m)], DVec3::splat(0.5), 1.0), None);
+    }
+}
