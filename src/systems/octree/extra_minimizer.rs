@@ -269,8 +269,20 @@ fn choose(sides: &[Switchable], center: DVec3, size: f64) -> Option<(DVec3, u32)
             None => (0.0, 180.0),
         });
     let positions = candidates(center, size);
+    // The worst tet stays unless its side switches: every choice must take that side.
+    let worst_side = sides
+        .iter()
+        .map(|s| {
+            s.cones
+                .iter()
+                .map(Changing::score_now)
+                .fold(f64::INFINITY, f64::min)
+        })
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(0, |(i, _)| i);
     let mut best: Option<(SmallVec<[f64; 64]>, DVec3, u32)> = None;
-    for subset in 1u32..(1 << sides.len()) {
+    for subset in (1u32..(1 << sides.len())).filter(|s| s >> worst_side & 1 == 1) {
         let chosen = || {
             sides
                 .iter()
