@@ -119,6 +119,14 @@ pub(crate) fn better(a: &[f64], b: &[f64]) -> bool {
     a.len() < b.len()
 }
 
+/// The score below which a choice loses at once against `reference` (sorted scores): its
+/// worst element is clearly below the reference's worst, or inverted.
+pub(crate) fn score_floor(reference: &[f64]) -> f64 {
+    reference
+        .first()
+        .map_or(-180.0, |&w| (w - SCORE_MARGIN).max(-179.0))
+}
+
 /// A maximal run of polygon edges on one side of the curve, with that side.
 type Run = (SmallVec<[usize; 8]>, Option<Sign>);
 
@@ -224,11 +232,7 @@ pub fn choose_extra_with(
                 let fixed_worst = fixed.iter().copied().fold(f64::INFINITY, f64::min);
                 for &extra in &candidates {
                     let reference = best.as_ref().map_or(&baseline, |b| &b.0);
-                    // A choice whose worst triangle is clearly below the reference's worst, or
-                    // inverted, loses at once.
-                    let floor = reference
-                        .first()
-                        .map_or(-180.0, |&w| (w - SCORE_MARGIN).max(-179.0));
+                    let floor = score_floor(reference);
                     if fixed_worst < floor {
                         break;
                     }

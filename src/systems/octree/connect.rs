@@ -94,6 +94,46 @@ pub(super) fn oriented(mut v: [Vtx; 4]) -> [Vtx; 4] {
     v
 }
 
+/// A grid point as a tet vertex.
+pub(super) fn sample_vtx(domain: &Domain, s: &GridSample) -> Vtx {
+    Vtx {
+        id: s.vertex,
+        at: s.position,
+        reference: domain.position(s.key),
+    }
+}
+
+/// The ghost minimizer across a side on the root box: the side's centre.
+pub(super) fn ghost_point(domain: &Domain, key: CellKey, side: Side) -> DVec3 {
+    let (lo, hi) = domain.cell_box(key);
+    let mut centre = (lo + hi) * 0.5;
+    centre[side.axis] = if side.positive {
+        hi[side.axis]
+    } else {
+        lo[side.axis]
+    };
+    centre
+}
+
+/// The filler tet (m, m', p, q) of the boundary segment (p, q) of `side` (coned to m'), not yet
+/// oriented. Seen from m', a filler lies towards its side, so on the reference grid m' stands
+/// at that side's centre (at the cell centre the reference tet would be flat).
+pub(super) fn filler(
+    domain: &Domain,
+    key: CellKey,
+    side: Side,
+    m: Vtx,
+    extra: Vtx,
+    p: Vtx,
+    q: Vtx,
+) -> [Vtx; 4] {
+    let toward = Vtx {
+        reference: domain.position(face_centre(key, side)),
+        ..extra
+    };
+    [m, toward, p, q]
+}
+
 /// Appends the tet with its vertices ordered so that the reference tet is positive.
 fn push_tet(out: &mut Vec<([u32; 4], Region)>, v: [Vtx; 4], region: Region) {
     out.push((oriented(v).map(|x| x.id), region));
@@ -172,13 +212,7 @@ pub fn connect_octree(world: &mut World) {
                     // Who is on the other side, and does this cell emit the face?
                     let (other, other_class) = match across_face(cell.key, side) {
                         None => {
-                            let (lo, hi) = domain.cell_box(cell.key);
-                            let mut centre = (lo + hi) * 0.5;
-                            centre[side.axis] = if side.positive {
-                                hi[side.axis]
-                            } else {
-                                lo[side.axis]
-                            };
+                            let centre = ghost_point(&domain, cell.key, side);
                             let id = NEW | out.new_vertices.len() as u32;
                             out.new_vertices.push(centre);
                             (
@@ -200,9 +234,14 @@ pub fn connect_octree(world: &mut World) {
                                 continue;
                             }
                             let their = world.get::<CellMinimizers>(entity).unwrap();
-                            let their_mask = world.get::<ExtraSides>(entity).map_or(0, |s| s.0);
+                            let takes_side =
+                                |sides: &ExtraSides| sides.0 >> side.opposite().index() & 1 == 1;
                             let apex = match their.extra {
-                                Some(x) if their_mask >> side.opposite().index() & 1 == 1 => x,
+                                Some(x)
+                                    if world.get::<ExtraSides>(entity).is_some_and(takes_side) =>
+                                {
+                                    x
+                                }
                                 _ => their.primary,
                             };
                             let (at, id) = minimizer(apex);
@@ -222,11 +261,7 @@ pub fn connect_octree(world: &mut World) {
                             .map(|&k| grid.get(k).unwrap())
                             .collect();
                     let n = polygon.len();
-                    let vtx = |s: &GridSample| Vtx {
-                        id: s.vertex,
-                        at: s.position,
-                        reference: domain.position(s.key),
-                    };
+                    let vtx = |s: &GridSample| sample_vtx(&domain, s);
                     let all_snapped = polygon.iter().all(|s| s.sign.is_zero());
                     if let (true, CellClass::Uniform(a), CellClass::Uniform(b)) =
                         (all_snapped, my_class, other_class)
@@ -343,9 +378,9 @@ pub fn connect_octree(world: &mut World) {
 }
 
 /// The filler tets (m, m', e) of a cell whose sides in `mask` are coned to its extra minimizer
-/// m': one per boundary segment e between a side in the mask and one outside it. Seen from m',
-/// a filler lies towards its masked side, so on the reference grid m' stands at that side's
-/// centre. The stage that chose the mask only takes sides whose segments all have one region.
+/// m': one per boundary segment e between a side in the mask and one outside it (see
+/// [`filler`]). The stage that chose the mask only takes sides whose segments all have one
+/// region.
 fn push_fillers(
     out: &mut Vec<([u32; 4], Region)>,
     grid: &GridView,
@@ -357,10 +392,6 @@ fn push_fillers(
 ) {
     for side in Side::ALL.into_iter().filter(|s| mask >> s.index() & 1 == 1) {
         let polygon = face_polygon(key, side, |k| grid.contains(k));
-        let toward = Vtx {
-            reference: domain.position(face_centre(key, side)),
-            ..extra
-        };
         for k in 0..polygon.len() {
             let (a, b) = (polygon[k], polygon[(k + 1) % polygon.len()]);
             if mask >> side_across_segment(key, side, a, b).index() & 1 == 1 {
@@ -368,12 +399,16 @@ fn push_fillers(
             }
             let (a, b) = (grid.get(a).unwrap(), grid.get(b).unwrap());
             let sign = if a.sign.is_zero() { b.sign } else { a.sign };
-            let vtx = |s: &GridSample| Vtx {
-                id: s.vertex,
-                at: s.position,
-                reference: domain.position(s.key),
-            };
-            push_tet(out, [m, toward, vtx(&a), vtx(&b)], region_of(sign));
+            let tet = filler(
+                domain,
+                key,
+                side,
+                m,
+                extra,
+                sample_vtx(domain, &a),
+                sample_vtx(domain, &b),
+            );
+            push_tet(out, tet, region_of(sign));
         }
     }
 }
@@ -438,11 +473,7 @@ fn sign_change_tets(
             }
         })
         .collect();
-    let apex = |s: &GridSample| Vtx {
-        id: s.vertex,
-        at: s.position,
-        reference: domain.position(s.key),
-    };
+    let apex = |s: &GridSample| sample_vtx(domain, s);
     // The ring runs counter-clockwise around +axis, so a base triangle (i < j < k) faces the
     // end with the larger coordinate.
     let b_is_high = b.coords()[axis] > a.coords()[axis];

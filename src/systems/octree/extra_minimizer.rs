@@ -23,16 +23,16 @@ use smallvec::SmallVec;
 
 use crate::components::{Cell, CellKey, CellMinimizers, Minimizer, Position, Sign};
 use crate::resources::{CellIndex, Domain};
-use crate::systems::extra_minimizer::{better, clear_extra_sides, spawn_extra_minimizers};
-use crate::systems::quality::SCORE_MARGIN;
+use crate::systems::extra_minimizer::{
+    better, clear_extra_sides, score_floor, spawn_extra_minimizers,
+};
 use crate::systems::{GridSample, GridView};
 
-use super::connect::{Vtx, oriented};
+use super::connect::{Vtx, filler, ghost_point, oriented, sample_vtx};
 use super::{
-    Side, across_face, dihedral_extremes, dihedral_score, face_centre, face_polygon,
+    Side, across_face, dihedral_extremes, face_centre, face_polygon, range_score,
     side_across_segment,
 };
-use crate::{TET_MAX_DIHEDRAL, TET_MIN_DIHEDRAL};
 
 /// A tet that the choice changes, oriented on the reference grid, with the slot of the
 /// vertex that becomes m' (the cell's own apex in a cone tet, m' in a filler).
@@ -62,11 +62,6 @@ impl Changing {
         let mut v = self.at;
         v[self.slot] = apex;
         dihedral_extremes(v[0], v[1], v[2], v[3])
-    }
-
-    /// The score as it stands (with m).
-    fn score_now(&self) -> f64 {
-        dihedral_score(self.at[0], self.at[1], self.at[2], self.at[3])
     }
 }
 
@@ -123,38 +118,25 @@ fn switchable(
         }
     }
     let sign = sign?;
-    let vtx = |s: &GridSample| Vtx {
-        id: s.vertex,
-        at: s.position,
-        reference: domain.position(s.key),
-    };
+    let vtx = |s: &GridSample| sample_vtx(domain, s);
     let me = Vtx {
         id: 0,
         at: cell.m,
         reference: domain.cell_center(key),
     };
-    // The other apex of each segment's cone tet, fixed.
-    let mut cones = SmallVec::new();
-    let mut cone = |p: &GridSample, q: &GridSample, other: Vtx| {
-        cones.push(Changing::new([vtx(p), vtx(q), me, other], 2));
+    // The polygons coned to m over this side, each with its fixed other apex: the side itself
+    // (a ghost on the root box, or an equal or coarser neighbour), or the quarters of four
+    // finer cells, which meet at the side's centre.
+    let apex = |at: DVec3, reference: DVec3| Vtx {
+        id: 1,
+        at,
+        reference,
     };
+    let mut polygons: SmallVec<[(SmallVec<[GridSample; 8]>, Vtx); 4]> = SmallVec::new();
     match across_face(key, side) {
         None => {
-            let (lo, hi) = domain.cell_box(key);
-            let mut ghost = (lo + hi) * 0.5;
-            ghost[side.axis] = if side.positive {
-                hi[side.axis]
-            } else {
-                lo[side.axis]
-            };
-            let ghost = Vtx {
-                id: 1,
-                at: ghost,
-                reference: ghost,
-            };
-            for k in 0..ring.len() {
-                cone(&ring[k], &ring[(k + 1) % ring.len()], ghost);
-            }
+            let ghost = ghost_point(domain, key, side);
+            polygons.push((ring.clone(), apex(ghost, ghost)));
         }
         Some(point) => {
             let neighbour = leaf_at(point, key.level)?;
@@ -162,18 +144,10 @@ fn switchable(
                 if neighbour.lopsided {
                     return None;
                 }
-                let other = Vtx {
-                    id: 1,
-                    at: neighbour.m,
-                    reference: domain.cell_center(neighbour.key),
-                };
-                for k in 0..ring.len() {
-                    cone(&ring[k], &ring[(k + 1) % ring.len()], other);
-                }
+                let other = apex(neighbour.m, domain.cell_center(neighbour.key));
+                polygons.push((ring.clone(), other));
             } else {
-                // Four finer cells: each cones its quarter, through the side's centre.
-                let centre = grid.get(face_centre(key, side))?;
-                if centre.sign != sign {
+                if grid.get(face_centre(key, side))?.sign != sign {
                     return None;
                 }
                 let half = key.size() / 2;
@@ -186,33 +160,32 @@ fn switchable(
                     if fine.lopsided || fine.key.level != key.level + 1 {
                         return None;
                     }
-                    let other = Vtx {
-                        id: 1,
-                        at: fine.m,
-                        reference: domain.cell_center(fine.key),
-                    };
-                    let quarter: SmallVec<[GridSample; 8]> =
-                        face_polygon(fine.key, side.opposite(), |k| grid.contains(k))
-                            .iter()
-                            .map(|&k| grid.get(k))
-                            .collect::<Option<_>>()?;
-                    for k in 0..quarter.len() {
-                        cone(&quarter[k], &quarter[(k + 1) % quarter.len()], other);
-                    }
+                    let quarter = face_polygon(fine.key, side.opposite(), |k| grid.contains(k))
+                        .iter()
+                        .map(|&k| grid.get(k))
+                        .collect::<Option<_>>()?;
+                    polygons.push((quarter, apex(fine.m, domain.cell_center(fine.key))));
                 }
             }
         }
     }
-    let toward = Vtx {
-        id: 0,
-        at: cell.m,
-        reference: domain.position(face_centre(key, side)),
-    };
+    let cones = polygons
+        .iter()
+        .flat_map(|(polygon, other)| {
+            (0..polygon.len()).map(move |k| {
+                let (p, q) = (&polygon[k], &polygon[(k + 1) % polygon.len()]);
+                Changing::new([vtx(p), vtx(q), me, *other], 2)
+            })
+        })
+        .collect();
     let fillers = (0..ring.len())
         .map(|k| {
             let (p, q) = (&ring[k], &ring[(k + 1) % ring.len()]);
-            let filler = Changing::new([me, toward, vtx(p), vtx(q)], 1);
-            (filler, side_across_segment(key, side, p.key, q.key))
+            let tet = filler(domain, key, side, me, me, vtx(p), vtx(q));
+            (
+                Changing::new(tet, 1),
+                side_across_segment(key, side, p.key, q.key),
+            )
         })
         .collect();
     Some(Switchable {
@@ -246,79 +219,82 @@ fn candidates(center: DVec3, size: f64) -> SmallVec<[DVec3; 29]> {
     out
 }
 
+/// The tets that m' changes when it takes the sides in `mask`: their cones, and the fillers
+/// towards the sides that stay with m.
+fn moving_tets<'a>(
+    sides: impl Iterator<Item = &'a Switchable>,
+    mask: u32,
+) -> SmallVec<[Changing; 32]> {
+    sides
+        .filter(|s| mask >> s.side.index() & 1 == 1)
+        .flat_map(|s| {
+            s.cones.iter().copied().chain(
+                s.fillers
+                    .iter()
+                    .filter(|(_, other)| mask >> other.index() & 1 == 0)
+                    .map(|&(f, _)| f),
+            )
+        })
+        .collect()
+}
+
 /// The best (m', side mask) for a lopsided cell given its switchable sides, if it beats m.
 fn choose(sides: &[Switchable], center: DVec3, size: f64) -> Option<(DVec3, u32)> {
-    let now: SmallVec<[f64; 64]> = sides
+    // Each side's cone tets as they stand (with m): extremes, and scores.
+    type SideExtremes = SmallVec<[Option<(f64, f64)>; 16]>;
+    let extremes: SmallVec<[SideExtremes; 6]> = sides
         .iter()
-        .flat_map(|s| s.cones.iter().map(Changing::score_now))
+        .map(|s| s.cones.iter().map(|t| t.extremes(t.at[t.slot])).collect())
         .collect();
+    let score = |e: &Option<(f64, f64)>| e.map_or(-180.0, |(lo, hi)| range_score(lo, hi));
     let sorted = |mut v: SmallVec<[f64; 64]>| {
         v.sort_unstable_by(f64::total_cmp);
         v
     };
-    let baseline = sorted(now);
+    let baseline = sorted(extremes.iter().flatten().map(score).collect());
     if baseline.first().is_none_or(|&w| w >= 0.0) {
         return None;
     }
     // The changed tets' extreme angles may not get worse at either end.
-    let (lowest, highest) = sides
-        .iter()
-        .flat_map(|s| s.cones.iter().map(|t| t.extremes(t.at[t.slot])))
-        .fold((180.0f64, 0.0f64), |(lo, hi), e| match e {
-            Some((a, b)) => (lo.min(a), hi.max(b)),
-            None => (0.0, 180.0),
-        });
-    let positions = candidates(center, size);
+    let (lowest, highest) =
+        extremes
+            .iter()
+            .flatten()
+            .fold((180.0f64, 0.0f64), |(lo, hi), e| match e {
+                Some((a, b)) => (lo.min(*a), hi.max(*b)),
+                None => (0.0, 180.0),
+            });
     // The worst tet stays unless its side switches: every choice must take that side.
-    let worst_side = sides
+    let worst_side = extremes
         .iter()
-        .map(|s| {
-            s.cones
-                .iter()
-                .map(Changing::score_now)
-                .fold(f64::INFINITY, f64::min)
-        })
+        .map(|side| side.iter().map(score).fold(f64::INFINITY, f64::min))
         .enumerate()
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map_or(0, |(i, _)| i);
+    let positions = candidates(center, size);
     let mut best: Option<(SmallVec<[f64; 64]>, DVec3, u32)> = None;
     for subset in (1u32..(1 << sides.len())).filter(|s| s >> worst_side & 1 == 1) {
-        let chosen = || {
-            sides
-                .iter()
-                .enumerate()
-                .filter(move |(i, _)| subset >> i & 1 == 1)
-                .map(|(_, s)| s)
-        };
-        let mut signs = chosen().map(|s| s.sign);
+        let taken = |i: usize| subset >> i & 1 == 1;
+        let mut signs = (0..sides.len())
+            .filter(|&i| taken(i))
+            .map(|i| sides[i].sign);
         let first = signs.next().unwrap();
         if signs.any(|s| s != first) {
             continue;
         }
-        let mask = chosen().fold(0u32, |acc, s| acc | 1 << s.side.index());
+        let mask = (0..sides.len())
+            .filter(|&i| taken(i))
+            .fold(0u32, |acc, i| acc | 1 << sides[i].side.index());
         // Scores that m' does not change: the cones of the sides that stay with m.
-        let fixed: SmallVec<[f64; 64]> = sides
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| subset >> i & 1 == 0)
-            .flat_map(|(_, s)| s.cones.iter().map(Changing::score_now))
+        let fixed: SmallVec<[f64; 64]> = (0..sides.len())
+            .filter(|&i| !taken(i))
+            .flat_map(|i| extremes[i].iter().map(score))
             .collect();
-        let moving: SmallVec<[Changing; 32]> = chosen()
-            .flat_map(|s| {
-                s.cones.iter().copied().chain(
-                    s.fillers
-                        .iter()
-                        .filter(|(_, other)| mask >> other.index() & 1 == 0)
-                        .map(|&(f, _)| f),
-                )
-            })
-            .collect();
+        let moving = moving_tets(sides.iter(), mask);
         let fixed_worst = fixed.iter().copied().fold(f64::INFINITY, f64::min);
         for &extra in &positions {
             let reference = best.as_ref().map_or(&baseline, |b| &b.0);
-            let floor = reference
-                .first()
-                .map_or(-180.0, |&w| (w - SCORE_MARGIN).max(-179.0));
+            let floor = score_floor(reference);
             if fixed_worst < floor {
                 break;
             }
@@ -329,7 +305,7 @@ fn choose(sides: &[Switchable], center: DVec3, size: f64) -> Option<(DVec3, u32)
                     passes = false;
                     break;
                 };
-                let score = (lo - TET_MIN_DIHEDRAL).min(TET_MAX_DIHEDRAL - hi);
+                let score = range_score(lo, hi);
                 if score < floor || lo < lowest || hi > highest {
                     passes = false;
                     break;
@@ -404,7 +380,7 @@ pub fn extra_minimizers_octree(world: &mut World) {
 mod tests {
     use super::*;
     use crate::components::GridKey;
-    use crate::systems::octree::orient3;
+    use crate::systems::octree::{dihedral_score, orient3};
 
     fn signed_volume(v: [DVec3; 4]) -> f64 {
         (v[1] - v[0]).dot((v[2] - v[0]).cross(v[3] - v[0])) / 6.0
@@ -456,10 +432,6 @@ mod tests {
             at: above,
             reference: above,
         };
-        let toward = Vtx {
-            reference: domain.position(face_centre(key, side)),
-            ..me
-        };
         let n = ring.len();
         Switchable {
             side,
@@ -471,7 +443,7 @@ mod tests {
                 .map(|k| {
                     let (p, q) = (ring[k], ring[(k + 1) % n]);
                     (
-                        Changing::new([me, toward, p.1, q.1], 1),
+                        Changing::new(filler(&domain, key, side, me, me, p.1, q.1), 1),
                         side_across_segment(key, side, p.0, q.0),
                     )
                 })
@@ -534,17 +506,8 @@ mod tests {
             .map(|s| cube_side(s, m))
             .collect();
         let changed = |extra: DVec3, mask: u32| {
-            sides
+            moving_tets(sides.iter(), mask)
                 .iter()
-                .filter(|s| mask >> s.side.index() & 1 == 1)
-                .flat_map(|s| {
-                    s.cones.iter().copied().chain(
-                        s.fillers
-                            .iter()
-                            .filter(|(_, other)| mask >> other.index() & 1 == 0)
-                            .map(|&(f, _)| f),
-                    )
-                })
                 .map(|t| {
                     let mut v = t.at;
                     v[t.slot] = extra;

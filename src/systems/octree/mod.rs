@@ -212,10 +212,13 @@ pub fn orient3(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
 /// normals and only converts the two extremes to angles (the checker's
 /// [`crate::check::dihedral_angles`] is the reference; a test keeps the two in step).
 pub fn dihedral_score(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
-    match dihedral_extremes(a, b, c, d) {
-        Some((lo, hi)) => (lo - crate::TET_MIN_DIHEDRAL).min(crate::TET_MAX_DIHEDRAL - hi),
-        None => -180.0,
-    }
+    dihedral_extremes(a, b, c, d).map_or(-180.0, |(lo, hi)| range_score(lo, hi))
+}
+
+/// Distance (in degrees) by which the dihedral extremes `lo`, `hi` stay inside
+/// [12.04°, 129.25°]; negative outside.
+pub fn range_score(lo: f64, hi: f64) -> f64 {
+    (lo - crate::TET_MIN_DIHEDRAL).min(crate::TET_MAX_DIHEDRAL - hi)
 }
 
 /// The smallest and largest dihedral angle of a positive tetrahedron, in degrees; `None` when
