@@ -13,8 +13,7 @@ use crate::report::MeshResult;
 use crate::resources::{
     CellIndex, Domain, InputBoundary, RefineRequests, Settings, SolidInput, VertexCount,
 };
-use crate::systems::octree::{connect, extra_minimizer, minimize, quality, refine};
-use crate::systems::{adjust, balance};
+use crate::systems::{adjust, balance, connect, extra_minimizer, minimize, quality, refine};
 
 /// A pipeline with the default 3D systems in every stage, ready to [`Pipeline::run`].
 pub fn pipeline(solid: Solid, options: &Options) -> Result<Pipeline> {
@@ -31,17 +30,17 @@ pub fn pipeline(solid: Solid, options: &Options) -> Result<Pipeline> {
     world.init_resource::<RefineRequests>();
     world.init_resource::<VertexCount>();
     let mut pipeline = Pipeline::new(world, options.threads)?;
-    pipeline.set_stage(Stage::Refine, refine::refine_octree);
+    pipeline.set_stage(Stage::Refine, refine::octree::refine_octree);
     pipeline.set_stage(Stage::Balance, balance::balance_tree);
     pipeline.set_stage(Stage::Adjust, adjust::adjust_grid_points);
-    pipeline.set_stage(Stage::Minimize, minimize::minimize_octree);
+    pipeline.set_stage(Stage::Minimize, minimize::octree::minimize_octree);
     pipeline.set_stage(
         Stage::ExtraMinimizer,
-        extra_minimizer::extra_minimizers_octree,
+        extra_minimizer::octree::extra_minimizers_octree,
     );
-    pipeline.set_stage(Stage::Connect, connect::connect_octree);
+    pipeline.set_stage(Stage::Connect, connect::octree::connect_octree);
     if options.quality {
-        pipeline.set_stage(Stage::Quality, quality::quality_octree);
+        pipeline.set_stage(Stage::Quality, quality::octree::quality_octree);
     }
     Ok(pipeline)
 }

@@ -67,17 +67,17 @@ pub fn pipeline(curve: Curve, options: &Options) -> Result<Pipeline> {
     world.init_resource::<RefineRequests>();
     world.init_resource::<VertexCount>();
     let mut pipeline = Pipeline::new(world, options.threads)?;
-    pipeline.set_stage(Stage::Refine, refine::refine_quadtree);
+    pipeline.set_stage(Stage::Refine, refine::quadtree::refine_quadtree);
     pipeline.set_stage(Stage::Balance, balance::balance_tree);
     pipeline.set_stage(Stage::Adjust, adjust::adjust_grid_points);
-    pipeline.set_stage(Stage::Minimize, minimize::minimize_quadtree);
+    pipeline.set_stage(Stage::Minimize, minimize::quadtree::minimize_quadtree);
     pipeline.set_stage(
         Stage::ExtraMinimizer,
-        extra_minimizer::extra_minimizers_quadtree,
+        extra_minimizer::quadtree::extra_minimizers_quadtree,
     );
-    pipeline.set_stage(Stage::Connect, connect::connect_quadtree);
+    pipeline.set_stage(Stage::Connect, connect::quadtree::connect_quadtree);
     if options.quality {
-        pipeline.set_stage(Stage::Quality, quality::quality_quadtree);
+        pipeline.set_stage(Stage::Quality, quality::quadtree::quality_quadtree);
     }
     Ok(pipeline)
 }

@@ -10,7 +10,7 @@ use bevy_ecs::prelude::*;
 use dcmesh::check::MeshCheck;
 use dcmesh::components::{Cell, CellMinimizers, GridPoint, Minimizer, Position, Sign};
 use dcmesh::resources::{CellIndex, Domain, GridIndex, InputBoundary, MeshOutput};
-use dcmesh::systems::minimize::minimize_quadtree;
+use dcmesh::systems::minimize::quadtree::minimize_quadtree;
 use dcmesh::systems::quality::QualityOutcome;
 use dcmesh::{
     Contour, MeshResult, Options, Region, RegionSelection, Stage, TRI_MAX_ANGLE, TRI_MIN_ANGLE,

@@ -51,8 +51,8 @@ fn sample(key: u64, x: f64, y: f64, sign: Sign) -> GridSample {
 /// scored choice must keep every triangle of the cell positive, or add nothing.
 #[test]
 fn extra_minimizer_never_inverts() {
-    use dcmesh::systems::extra_minimizer::choose_extra;
-    use dcmesh::systems::orient2;
+    use dcmesh::geometry::angles::orient2;
+    use dcmesh::systems::extra_minimizer::quadtree::choose_extra;
     // Unit cell, counter-clockwise: (0,0) outside, (1,0) on the curve, (1,1) inside, (0,1) outside.
     let cell = [
         sample(0, 0.0, 0.0, Sign::Outside),

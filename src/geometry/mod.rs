@@ -1,7 +1,9 @@
 //! Input geometry and the queries the mesher asks of it; knows nothing of the ECS.
 
+pub mod angles;
 pub mod contour;
 pub mod curve;
+pub mod hausdorff;
 pub mod qef;
 pub mod solid;
 pub mod surface;
@@ -88,6 +90,6 @@ impl Boundary for curve::Curve {
             .iter()
             .map(|f| [f[0].truncate(), f[1].truncate()])
             .collect();
-        crate::check::hausdorff_2d(&segments, &self.loops())
+        hausdorff::hausdorff_2d(&segments, &self.loops())
     }
 }

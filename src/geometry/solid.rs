@@ -118,6 +118,6 @@ impl Boundary for Solid {
 
     fn hausdorff(&self, faces: &[Vec<DVec3>]) -> f64 {
         let mesh: Vec<[DVec3; 3]> = faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
-        crate::check::hausdorff_3d(&mesh, &self.corners)
+        crate::geometry::hausdorff::hausdorff_3d(&mesh, &self.corners)
     }
 }

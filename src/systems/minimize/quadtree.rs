@@ -24,25 +24,17 @@ use glam::DVec3;
 use rayon::prelude::*;
 use smallvec::SmallVec;
 
-use crate::components::{
-    BoundaryPiece, Cell, CellKey, CellMinimizers, GridKey, Minimizer, Position, Sign, VertexId,
-};
+use crate::components::{BoundaryPiece, Cell, CellKey, GridKey, Sign};
 use crate::geometry::curve::Curve;
-use crate::resources::{CellIndex, CurveInput, Domain, RefineRequests, VertexCount};
+use crate::resources::{CellIndex, CurveInput, Domain};
 
-use super::adjust::GridTable;
-use super::quad::{Side, across, cell_polygon};
-use super::quality::{SCORE_MARGIN, ScoreFloor};
-use super::{GridSample, GridView, orient2};
+use crate::geometry::angles::orient2;
+use crate::systems::adjust::GridTable;
+use crate::systems::quadtree::{Side, across, cell_polygon};
+use crate::systems::quality::quadtree::{SCORE_MARGIN, ScoreFloor, fast_score_2d};
+use crate::systems::{GridSample, GridView};
 
-/// The side a cell's elements belong to when it is not a boundary cell.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum CellClass {
-    /// All points off the boundary are on this side: centre minimizer, one region.
-    Uniform(Sign),
-    /// Points on both sides, or all on the boundary: minimizer on the boundary.
-    Boundary,
-}
+use super::{CellClass, spawn_minimizers};
 
 /// Classifies a cell by the signs of its polygon.
 pub fn classify(samples: &[GridSample]) -> CellClass {
@@ -488,7 +480,7 @@ fn minimizer_scores(
 ) -> SmallVec<[f64; 16]> {
     let mut scores: SmallVec<[f64; 16]> = SmallVec::new();
     for_minimizer_triangles(samples, m, across_edges, |a, b, c| {
-        scores.push(super::quality::fast_score_2d(a, b, c));
+        scores.push(fast_score_2d(a, b, c));
         true
     });
     scores.sort_unstable_by(f64::total_cmp);
@@ -504,7 +496,7 @@ fn minimizer_worst(
 ) -> f64 {
     let mut worst = f64::INFINITY;
     for_minimizer_triangles(samples, m, across_edges, |a, b, c| {
-        worst = worst.min(super::quality::fast_score_2d(a, b, c));
+        worst = worst.min(fast_score_2d(a, b, c));
         worst >= floor
     });
     worst
@@ -699,46 +691,6 @@ pub fn minimize_quadtree(world: &mut World) {
             .collect()
     };
     spawn_minimizers(world, &results);
-}
-
-/// Spawns one primary minimizer per cell (replacing any earlier one) and records the cells
-/// whose minimizer could not see the whole cell as refinement requests.
-pub fn spawn_minimizers(world: &mut World, results: &[(Entity, CellKey, DVec3, bool, bool)]) {
-    world.despawn_all::<With<Minimizer>>();
-    let first = world.resource::<VertexCount>().0;
-    let batch: Vec<(Minimizer, Position, VertexId)> = results
-        .par_iter()
-        .enumerate()
-        .map(|(i, &(cell, _, position, on_boundary, _))| {
-            (
-                Minimizer {
-                    cell,
-                    on_boundary,
-                    extra: false,
-                },
-                Position(position),
-                VertexId(first + i as u32),
-            )
-        })
-        .collect();
-    let entities: Vec<Entity> = world.spawn_batch(batch).collect();
-    world.insert_batch(
-        results
-            .iter()
-            .zip(entities)
-            .map(|(&(cell, _, _, _, _), minimizer)| {
-                (
-                    cell,
-                    CellMinimizers {
-                        primary: minimizer,
-                        extra: None,
-                    },
-                )
-            }),
-    );
-    world.resource_mut::<VertexCount>().0 = first + results.len() as u32;
-    let failed: Vec<CellKey> = results.iter().filter(|r| !r.4).map(|r| r.1).collect();
-    world.resource_mut::<RefineRequests>().0.extend(failed);
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@ use crate::mesh::{Region, TetMesh};
 use crate::resources::{InputBoundary, MeshOutput};
 use crate::systems::quality::{AngleRange, Mobility, QualityOutcome, improve, vertex_mobility};
 
-use super::dihedral_score;
+use crate::geometry::angles::{dihedral_score, orient3};
 
 /// Dihedral angle range of each region (interior, exterior) of a tet mesh.
 pub fn dihedral_ranges(mesh: &TetMesh) -> [AngleRange; 2] {
@@ -140,7 +140,7 @@ pub fn untangle(
             .into_par_iter()
             .filter(|&e| {
                 let [a, b, c, d] = mesh.elements[e as usize].map(|v| mesh.vertices[v as usize]);
-                super::orient3(a, b, c, d) <= 0.0
+                orient3(a, b, c, d) <= 0.0
             })
             .collect()
     };

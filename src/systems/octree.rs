@@ -1,15 +1,5 @@
-//! The 3D (octree) stages and the octree topology they share: the polygon of a leaf face with
-//! its hanging nodes, the neighbour across a face, and the ring of cells around an edge.
-//!
-//! Refine, balance and adjust of the octree reuse the dimension-independent code in
-//! [`crate::systems`]; the files here hold what differs in 3D.
-
-pub mod connect;
-pub mod extra_minimizer;
-pub mod flips;
-pub mod minimize;
-pub mod quality;
-pub mod refine;
+//! Octree cell topology, shared by the 3D stages: the polygon of a leaf face with its hanging
+//! nodes, the neighbour across a face, and the ring of cells around an edge.
 
 use glam::DVec3;
 use smallvec::SmallVec;
@@ -193,97 +183,9 @@ pub fn edge_quadrants(a: GridKey, b: GridKey) -> Option<(usize, [[u32; 3]; 4])> 
     ))
 }
 
-/// Exact orientation of a tetrahedron: positive when (b - a, c - a, d - a) is right-handed.
-pub fn orient3(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
-    let coord = |p: DVec3| robust::Coord3D {
-        x: p.x,
-        y: p.y,
-        z: p.z,
-    };
-    // robust's orient3d is positive when d lies below the plane of a, b, c (counter-clockwise
-    // seen from above), i.e. the opposite of the right-handed volume.
-    -robust::orient3d(coord(a), coord(b), coord(c), coord(d))
-}
-
-/// Distance (in degrees) by which a tetrahedron's dihedral angles stay inside
-/// [12.04°, 129.25°]; negative outside, -180 when inverted or flat.
-///
-/// The quality stage calls this millions of times, so it takes the six cosines from unit face
-/// normals and only converts the two extremes to angles (the checker's
-/// [`crate::check::dihedral_angles`] is the reference; a test keeps the two in step).
-pub fn dihedral_score(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
-    dihedral_extremes(a, b, c, d).map_or(-180.0, |(lo, hi)| range_score(lo, hi))
-}
-
-/// Distance (in degrees) by which the dihedral extremes `lo`, `hi` stay inside
-/// [12.04°, 129.25°]; negative outside.
-pub fn range_score(lo: f64, hi: f64) -> f64 {
-    (lo - crate::TET_MIN_DIHEDRAL).min(crate::TET_MAX_DIHEDRAL - hi)
-}
-
-/// The smallest and largest dihedral angle of a positive tetrahedron, in degrees; `None` when
-/// it is inverted or flat. Fast: see [`dihedral_score`].
-pub fn dihedral_extremes(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> Option<(f64, f64)> {
-    if orient3(a, b, c, d) <= 0.0 {
-        return None;
-    }
-    let na = (c - b).cross(d - b).normalize_or_zero();
-    let nb = (d - a).cross(c - a).normalize_or_zero();
-    let nc = (b - a).cross(d - a).normalize_or_zero();
-    let nd = (c - a).cross(b - a).normalize_or_zero();
-    // cos(dihedral) = -n_i . n_j for outward normals.
-    let cosines = [
-        -nc.dot(nd),
-        -nb.dot(nd),
-        -nb.dot(nc),
-        -na.dot(nd),
-        -na.dot(nc),
-        -na.dot(nb),
-    ];
-    let largest = cosines.iter().copied().fold(-1.0, f64::max).min(1.0);
-    let smallest = cosines.iter().copied().fold(1.0, f64::min).max(-1.0);
-    Some((largest.acos().to_degrees(), smallest.acos().to_degrees()))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The fast score agrees with the checker's angles on random tets.
-    #[test]
-    fn dihedral_score_matches_the_checker() {
-        let mut seed = 12345u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        for _ in 0..2000 {
-            let mut p = [DVec3::ZERO; 4];
-            for q in &mut p {
-                *q = DVec3::new(next(), next(), next());
-            }
-            if orient3(p[0], p[1], p[2], p[3]) <= 0.0 {
-                p.swap(0, 1);
-            }
-            let angles = crate::check::dihedral_angles(p[0], p[1], p[2], p[3]);
-            let lo = angles.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = angles.iter().copied().fold(0.0, f64::max);
-            let expected = (lo - crate::TET_MIN_DIHEDRAL).min(crate::TET_MAX_DIHEDRAL - hi);
-            let got = dihedral_score(p[0], p[1], p[2], p[3]);
-            assert!(
-                (got - expected).abs() < 1e-5,
-                "{got} vs {expected} for {p:?}"
-            );
-        }
-    }
-
-    #[test]
-    fn orientation_is_right_handed() {
-        assert!(orient3(DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z) > 0.0);
-        assert!(orient3(DVec3::ZERO, DVec3::Y, DVec3::X, DVec3::Z) < 0.0);
-    }
 
     #[test]
     fn face_polygon_faces_outwards() {

@@ -107,12 +107,12 @@ fn main() {
             }
         }
     }
-    let topology = systems::quality::Topology::new(mesh);
+    let topology = systems::quality::quadtree::Topology::new(mesh);
     let mut hist = std::collections::BTreeMap::new();
     for (t, (tri, region)) in mesh.elements.iter().zip(&mesh.regions).enumerate() {
         let [a, b, c] = tri.map(|v| mesh.vertices[v as usize]);
-        let mn = systems::min_angle_2d(a, b, c);
-        let mx = systems::max_angle_2d(a, b, c);
+        let mn = dcmesh::geometry::angles::min_angle_2d(a, b, c);
+        let mx = dcmesh::geometry::angles::max_angle_2d(a, b, c);
         if mn < TRI_MIN_ANGLE || mx > TRI_MAX_ANGLE {
             let mut k: Vec<String> = tri.iter().map(|&v| kind(v)).collect();
             k.sort();
@@ -208,7 +208,7 @@ pub fn describe_cell(world: &mut bevy_ecs::world::World, v: u32) {
     let key = world.get::<Cell>(cell).unwrap().key;
     let piece = world.get::<BoundaryPiece>(cell).unwrap().primitives.clone();
     let grid = systems::GridView::new(world);
-    let samples = systems::minimize::polygon_samples(&grid, key);
+    let samples = systems::minimize::quadtree::polygon_samples(&grid, key);
     println!("   cell level {} polygon:", key.level);
     for s in &samples {
         println!(

@@ -28,11 +28,9 @@ use crate::systems::extra_minimizer::{
 };
 use crate::systems::{GridSample, GridView};
 
-use super::connect::{Vtx, filler, ghost_point, oriented, sample_vtx};
-use super::{
-    Side, across_face, dihedral_extremes, face_centre, face_polygon, range_score,
-    side_across_segment,
-};
+use crate::geometry::angles::{dihedral_extremes, range_score};
+use crate::systems::connect::octree::{Vtx, filler, ghost_point, oriented, sample_vtx};
+use crate::systems::octree::{Side, across_face, face_centre, face_polygon, side_across_segment};
 
 /// A tet that the choice changes, oriented on the reference grid, with the slot of the
 /// vertex that becomes m' (the cell's own apex in a cone tet, m' in a filler).
@@ -380,7 +378,7 @@ pub fn extra_minimizers_octree(world: &mut World) {
 mod tests {
     use super::*;
     use crate::components::GridKey;
-    use crate::systems::octree::{dihedral_score, orient3};
+    use crate::geometry::angles::{dihedral_score, orient3};
 
     fn signed_volume(v: [DVec3; 4]) -> f64 {
         (v[1] - v[0]).dot((v[2] - v[0]).cross(v[3] - v[0])) / 6.0

@@ -28,9 +28,9 @@ use crate::resources::{CellIndex, Domain, InputBoundary, MeshOutput, VertexCount
 use crate::systems::minimize::CellClass;
 use crate::systems::{GridSample, GridView};
 
-use super::{
-    Side, across_face, dihedral_score, edge_quadrants, face_centre, face_polygon, orient3,
-    side_across_segment,
+use crate::geometry::angles::{dihedral_score, orient3};
+use crate::systems::octree::{
+    Side, across_face, edge_quadrants, face_centre, face_polygon, side_across_segment,
 };
 
 fn region_of(sign: Sign) -> Region {
@@ -74,14 +74,14 @@ pub fn cell_samples(grid: &GridView, key: CellKey) -> SmallVec<[GridSample; 26]>
 /// A vertex of an element: its mesh index, position, and reference position on the
 /// unadjusted grid (for orientation).
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Vtx {
+pub(crate) struct Vtx {
     pub id: u32,
     pub at: DVec3,
     pub reference: DVec3,
 }
 
 /// The tet with its vertices ordered so that the reference tet is positive.
-pub(super) fn oriented(mut v: [Vtx; 4]) -> [Vtx; 4] {
+pub(crate) fn oriented(mut v: [Vtx; 4]) -> [Vtx; 4] {
     if orient3(
         v[0].reference,
         v[1].reference,
@@ -95,7 +95,7 @@ pub(super) fn oriented(mut v: [Vtx; 4]) -> [Vtx; 4] {
 }
 
 /// A grid point as a tet vertex.
-pub(super) fn sample_vtx(domain: &Domain, s: &GridSample) -> Vtx {
+pub(crate) fn sample_vtx(domain: &Domain, s: &GridSample) -> Vtx {
     Vtx {
         id: s.vertex,
         at: s.position,
@@ -104,7 +104,7 @@ pub(super) fn sample_vtx(domain: &Domain, s: &GridSample) -> Vtx {
 }
 
 /// The ghost minimizer across a side on the root box: the side's centre.
-pub(super) fn ghost_point(domain: &Domain, key: CellKey, side: Side) -> DVec3 {
+pub(crate) fn ghost_point(domain: &Domain, key: CellKey, side: Side) -> DVec3 {
     let (lo, hi) = domain.cell_box(key);
     let mut centre = (lo + hi) * 0.5;
     centre[side.axis] = if side.positive {
@@ -118,7 +118,7 @@ pub(super) fn ghost_point(domain: &Domain, key: CellKey, side: Side) -> DVec3 {
 /// The filler tet (m, m', p, q) of the boundary segment (p, q) of `side` (coned to m'), not yet
 /// oriented. Seen from m', a filler lies towards its side, so on the reference grid m' stands
 /// at that side's centre (at the cell centre the reference tet would be flat).
-pub(super) fn filler(
+pub(crate) fn filler(
     domain: &Domain,
     key: CellKey,
     side: Side,

@@ -20,8 +20,9 @@ use crate::components::{CellMinimizers, ExtraSides, Position, Sign, VertexId};
 use crate::mesh::{Region, TriMesh};
 use crate::resources::{CurveInput, MeshOutput, VertexCount};
 
-use super::adjust::GridTable;
-use super::minimize::{CellClass, QuadCells};
+use crate::systems::adjust::GridTable;
+use crate::systems::minimize::CellClass;
+use crate::systems::minimize::quadtree::QuadCells;
 
 fn region_of(sign: Sign) -> Region {
     match sign {

@@ -18,7 +18,7 @@ use smallvec::SmallVec;
 
 use crate::mesh::{Region, TetMesh};
 
-use super::{dihedral_score, orient3};
+use crate::geometry::angles::{dihedral_score, orient3};
 
 /// Whether a vertex lies on the input surface (cached, callable from many threads).
 type OnSurface<'a> = dyn Fn(u32) -> bool + Sync + 'a;

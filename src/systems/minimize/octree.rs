@@ -16,8 +16,8 @@ use crate::resources::{Domain, InputBoundary};
 use crate::systems::minimize::{CellClass, spawn_minimizers};
 use crate::systems::{GridSample, GridView};
 
-use super::connect::{cell_samples, classify_signs};
-use super::{Side, face_polygon};
+use crate::systems::connect::octree::{cell_samples, classify_signs};
+use crate::systems::octree::{Side, face_polygon};
 
 /// True when `p` lies in the cell box shrunk by `margin` on every side.
 fn inside_box(domain: &Domain, key: CellKey, p: DVec3, margin: f64) -> bool {

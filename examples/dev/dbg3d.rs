@@ -89,7 +89,10 @@ fn main() {
         .enumerate()
         .map(|(i, t)| {
             let p = t.map(|v| mesh.vertices[v as usize]);
-            (systems::octree::dihedral_score(p[0], p[1], p[2], p[3]), i)
+            (
+                dcmesh::geometry::angles::dihedral_score(p[0], p[1], p[2], p[3]),
+                i,
+            )
         })
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));

@@ -19,14 +19,17 @@ use glam::DVec3;
 use rayon::prelude::*;
 use smallvec::SmallVec;
 
-use crate::components::{CellMinimizers, ExtraSides, Minimizer, Position, Sign, VertexId};
-use crate::resources::{Domain, RefineRequests, VertexCount};
+use crate::components::{CellMinimizers, Minimizer, Position, Sign};
+use crate::resources::{Domain, RefineRequests};
 
-use super::adjust::GridTable;
-use super::minimize::is_sign_change;
-use super::minimize::{CellClass, QuadCells};
-use super::quality::{SCORE_MARGIN, ScoreFloor, fast_score_2d};
-use super::{GridSample, orient2};
+use crate::geometry::angles::orient2;
+use crate::systems::GridSample;
+use crate::systems::adjust::GridTable;
+use crate::systems::minimize::CellClass;
+use crate::systems::minimize::quadtree::{QuadCells, is_sign_change};
+use crate::systems::quality::quadtree::{ScoreFloor, fast_score_2d};
+
+use super::{better, clear_extra_sides, score_floor, spawn_extra_minimizers};
 
 /// What a polygon edge is to the extra minimizer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -107,24 +110,6 @@ fn cell_scores(samples: &[GridSample], m: DVec3, extra: DVec3, mask: u32) -> Sma
     });
     scores.sort_unstable_by(f64::total_cmp);
     scores
-}
-
-/// Leximin comparison: is `a` strictly better than `b`?
-pub(crate) fn better(a: &[f64], b: &[f64]) -> bool {
-    for (x, y) in a.iter().zip(b) {
-        if (x - y).abs() > 1e-9 {
-            return x > y;
-        }
-    }
-    a.len() < b.len()
-}
-
-/// The score below which a choice loses at once against `reference` (sorted scores): its
-/// worst element is clearly below the reference's worst, or inverted.
-pub(crate) fn score_floor(reference: &[f64]) -> f64 {
-    reference
-        .first()
-        .map_or(-180.0, |&w| (w - SCORE_MARGIN).max(-179.0))
 }
 
 /// A maximal run of polygon edges on one side of the curve, with that side.
@@ -362,62 +347,4 @@ pub fn extra_minimizers_quadtree(world: &mut World) {
     }
     world.resource_mut::<RefineRequests>().0.extend(refine);
     spawn_extra_minimizers(world, &chosen);
-}
-
-/// Removes the extra sides of an earlier run (the minimize stage has just replaced every
-/// minimizer, so a rerun starts from cells without them); false when extra minimizers are off.
-pub fn clear_extra_sides(world: &mut World) -> bool {
-    let stale: Vec<Entity> = world
-        .query_filtered::<Entity, With<ExtraSides>>()
-        .iter(world)
-        .collect();
-    for e in stale {
-        world.entity_mut(e).remove::<ExtraSides>();
-    }
-    world
-        .resource::<crate::resources::Settings>()
-        .0
-        .extra_minimizers
-}
-
-/// Spawns the chosen extra minimizers, each (cell, its primary minimizer, position, sides), as
-/// new mesh vertices numbered after the existing ones.
-pub fn spawn_extra_minimizers(world: &mut World, chosen: &[(Entity, Entity, DVec3, u32)]) {
-    let first = world.resource::<VertexCount>().0;
-    let extras: Vec<Entity> = world
-        .spawn_batch(
-            chosen
-                .iter()
-                .enumerate()
-                .map(|(i, &(cell, _, position, _))| {
-                    (
-                        Minimizer {
-                            cell,
-                            on_boundary: false,
-                            extra: true,
-                        },
-                        Position(position),
-                        VertexId(first + i as u32),
-                    )
-                }),
-        )
-        .collect();
-    world.insert_batch(
-        chosen
-            .iter()
-            .zip(extras)
-            .map(|(&(cell, primary, _, mask), extra)| {
-                (
-                    cell,
-                    (
-                        CellMinimizers {
-                            primary,
-                            extra: Some(extra),
-                        },
-                        ExtraSides(mask),
-                    ),
-                )
-            }),
-    );
-    world.resource_mut::<VertexCount>().0 = first + chosen.len() as u32;
 }

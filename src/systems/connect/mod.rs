@@ -1,0 +1,5 @@
+//! Connect stage: the elements around every grid edge, triangles in [`quadtree`] and
+//! tetrahedra in [`octree`].
+
+pub mod octree;
+pub mod quadtree;

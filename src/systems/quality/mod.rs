@@ -1,0 +1,367 @@
+//! Quality stage (after connect): local changes that raise the worst angles the construction
+//! left, without ever inverting an element, moving the boundary between the regions off the
+//! input, or moving vertices on the root box.
+//!
+//! The construction alone misses the angle range in a few configurations (a snapped grid point
+//! next to a boundary minimizer, sharp corners and features smaller than a cell on real
+//! outlines, DESIGN.md §2b); this stage repairs them locally. Two kinds of change:
+//!
+//! - vertex moves (both dimensions, [`improve`]): pattern search around a vertex of a bad
+//!   element for the position that raises the worst score of its star; vertices on the input
+//!   stay on it (in 2D they slide along the polyline and never over a sharp corner);
+//! - edge flips (2D): the diagonal of two triangles of the same region is swapped when their
+//!   quad is strictly convex (exact predicate) and the smaller of the two scores rises. An
+//!   edge between the regions is the boundary and is never flipped.
+//!
+//! Only elements below the target and their neighbourhoods are looked at. The report gives the
+//! angle range of each region before and after the stage.
+//!
+//! This module holds what both dimensions share (vertex moves, mobility, outcome); [`quadtree`]
+//! scores triangles and flips edges, [`octree`] scores tets and [`flips`] repairs them.
+
+pub mod flips;
+pub mod octree;
+pub mod quadtree;
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use rayon::prelude::*;
+use smallvec::SmallVec;
+
+use crate::mesh::Mesh;
+
+/// How a vertex may move.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mobility {
+    /// On the root box or otherwise pinned.
+    Fixed,
+    /// On the input boundary: moves are projected back onto it.
+    OnBoundary,
+    /// Anywhere, as long as no element inverts.
+    Free,
+}
+
+/// Smallest and largest angle over a set of elements, and how many of them have an angle
+/// outside the guaranteed range.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct AngleRange {
+    /// Smallest angle in degrees (+inf, written as null, without elements).
+    pub min_deg: f64,
+    /// Largest angle in degrees (-inf, written as null, without elements).
+    pub max_deg: f64,
+    /// Number of elements.
+    pub elements: usize,
+    /// Elements with an angle outside the guaranteed range.
+    pub outside: usize,
+}
+
+impl AngleRange {
+    /// The range of no element.
+    pub const EMPTY: AngleRange = AngleRange {
+        min_deg: f64::INFINITY,
+        max_deg: f64::NEG_INFINITY,
+        elements: 0,
+        outside: 0,
+    };
+
+    /// Adds an element with these extreme angles, judged against `target`.
+    pub fn add(&mut self, lo: f64, hi: f64, target: (f64, f64)) {
+        self.min_deg = self.min_deg.min(lo);
+        self.max_deg = self.max_deg.max(hi);
+        self.elements += 1;
+        self.outside += usize::from(lo < target.0 || hi > target.1);
+    }
+
+    /// The range of both sets.
+    pub fn merge(self, other: AngleRange) -> AngleRange {
+        AngleRange {
+            min_deg: self.min_deg.min(other.min_deg),
+            max_deg: self.max_deg.max(other.max_deg),
+            elements: self.elements + other.elements,
+            outside: self.outside + other.outside,
+        }
+    }
+}
+
+impl Default for AngleRange {
+    fn default() -> Self {
+        AngleRange::EMPTY
+    }
+}
+
+/// Angle ranges before and after the quality stage, per region, and what the stage changed.
+/// The stage runs before the region filter, so each range is over a whole region, which is
+/// what the output has when it keeps that region.
+#[derive(Resource, Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct QualityOutcome {
+    /// Smallest and largest angle over both regions, before and after.
+    pub min_before: f64,
+    pub max_before: f64,
+    pub min_after: f64,
+    pub max_after: f64,
+    /// The interior region before and after.
+    pub interior_before: AngleRange,
+    pub interior_after: AngleRange,
+    /// The exterior region before and after.
+    pub exterior_before: AngleRange,
+    pub exterior_after: AngleRange,
+    /// Vertices moved.
+    pub moved: usize,
+    /// Edges flipped (2D), or 3-2 / 2-3 flips (3D).
+    pub flipped: usize,
+}
+
+impl QualityOutcome {
+    /// An outcome from the ranges `[interior, exterior]` before and after (the overall fields
+    /// follow from them).
+    pub fn from_ranges(
+        before: [AngleRange; 2],
+        after: [AngleRange; 2],
+        moved: usize,
+        flipped: usize,
+    ) -> Self {
+        let (b, a) = (before[0].merge(before[1]), after[0].merge(after[1]));
+        QualityOutcome {
+            min_before: b.min_deg,
+            max_before: b.max_deg,
+            min_after: a.min_deg,
+            max_after: a.max_deg,
+            interior_before: before[0],
+            interior_after: after[0],
+            exterior_before: before[1],
+            exterior_after: after[1],
+            moved,
+            flipped,
+        }
+    }
+}
+
+/// Vertex-to-element adjacency in compressed rows.
+pub(crate) fn stars<const N: usize>(mesh: &Mesh<N>) -> (Vec<u32>, Vec<u32>) {
+    let mut offsets = vec![0u32; mesh.vertices.len() + 1];
+    for e in &mesh.elements {
+        for &v in e {
+            offsets[v as usize + 1] += 1;
+        }
+    }
+    for i in 0..mesh.vertices.len() {
+        offsets[i + 1] += offsets[i];
+    }
+    let mut fill = offsets.clone();
+    let mut items = vec![0u32; offsets[mesh.vertices.len()] as usize];
+    for (i, e) in mesh.elements.iter().enumerate() {
+        for &v in e {
+            items[fill[v as usize] as usize] = i as u32;
+            fill[v as usize] += 1;
+        }
+    }
+    (offsets, items)
+}
+
+/// Unit directions of the pattern search: 8 in the plane, 26 in space.
+fn directions(dim: usize) -> SmallVec<[DVec3; 26]> {
+    let mut directions = SmallVec::new();
+    if dim == 2 {
+        for i in 0..8 {
+            let t = i as f64 * std::f64::consts::FRAC_PI_4;
+            directions.push(DVec3::new(t.cos(), t.sin(), 0.0));
+        }
+    } else {
+        for x in -1..=1 {
+            for y in -1..=1 {
+                for z in -1..=1 {
+                    if (x, y, z) != (0, 0, 0) {
+                        directions.push(DVec3::new(x as f64, y as f64, z as f64).normalize());
+                    }
+                }
+            }
+        }
+    }
+    directions
+}
+
+/// Pattern-search steps, as fractions of the shortest edge at the vertex.
+const STEPS: [f64; 4] = [0.3, 0.15, 0.075, 0.0375];
+
+/// Raises the worst element score around vertices whose star has a score below `target`,
+/// by trying candidate positions (pattern search, projected for boundary vertices) and keeping
+/// the best that improves the star's worst score. `score` is positive when an element is
+/// within the angle range, and very negative when it is inverted. Returns how many vertices
+/// moved. Only the elements below the target and the stars of moved vertices are rescored.
+///
+/// Each sweep splits the vertices to move into independent sets (no two share an element) and
+/// searches the vertices of one set in parallel: every search then reads positions no other
+/// search of the set changes, so the result does not depend on the thread count.
+pub fn improve<const N: usize>(
+    mesh: &mut Mesh<N>,
+    mobility: &[Mobility],
+    project: impl Fn(DVec3) -> DVec3 + Sync,
+    score: impl Fn([DVec3; N]) -> f64 + Sync,
+    target: f64,
+    sweeps: usize,
+) -> usize {
+    let (offsets, items) = stars(mesh);
+    let star = |v: u32| &items[offsets[v as usize] as usize..offsets[v as usize + 1] as usize];
+    let directions = directions(Mesh::<N>::DIM);
+    let mut moved = vec![false; mesh.vertices.len()];
+    let mut bad: Vec<u32> = (0..mesh.elements.len() as u32)
+        .into_par_iter()
+        .filter(|&e| score(mesh.elements[e as usize].map(|w| mesh.vertices[w as usize])) < target)
+        .collect();
+    // Round stamp of the last independent set that blocked each vertex.
+    let mut blocked = vec![u32::MAX; mesh.vertices.len()];
+    let mut round = 0u32;
+    for _ in 0..sweeps {
+        let mut todo: Vec<u32> = bad
+            .iter()
+            .flat_map(|&e| mesh.elements[e as usize])
+            .filter(|&v| mobility[v as usize] != Mobility::Fixed)
+            .collect();
+        todo.sort_unstable();
+        todo.dedup();
+        if todo.is_empty() {
+            break;
+        }
+        let mut touched: Vec<u32> = std::mem::take(&mut bad);
+        while !todo.is_empty() {
+            let mut set = Vec::new();
+            let mut rest = Vec::new();
+            for v in todo {
+                if blocked[v as usize] == round {
+                    rest.push(v);
+                    continue;
+                }
+                set.push(v);
+                for &e in star(v) {
+                    for w in mesh.elements[e as usize] {
+                        blocked[w as usize] = round;
+                    }
+                }
+            }
+            round += 1;
+            let view: &Mesh<N> = mesh;
+            let moves: Vec<(u32, DVec3)> = set
+                .par_iter()
+                .filter_map(|&v| {
+                    best_position(
+                        view,
+                        v,
+                        star(v),
+                        &directions,
+                        mobility,
+                        &project,
+                        &score,
+                        target,
+                    )
+                    .map(|at| (v, at))
+                })
+                .collect();
+            for (v, at) in moves {
+                mesh.vertices[v as usize] = at;
+                moved[v as usize] = true;
+                touched.extend_from_slice(star(v));
+            }
+            todo = rest;
+        }
+        touched.sort_unstable();
+        touched.dedup();
+        bad = touched
+            .into_par_iter()
+            .filter(|&e| {
+                score(mesh.elements[e as usize].map(|w| mesh.vertices[w as usize])) < target
+            })
+            .collect();
+        if bad.is_empty() {
+            break;
+        }
+    }
+    moved.iter().filter(|&&m| m).count()
+}
+
+/// The pattern search of [`improve`] for one vertex: the candidate position with the best
+/// worst score of the star, if it beats the current one (and the current one is below target).
+#[allow(clippy::too_many_arguments)]
+fn best_position<const N: usize>(
+    mesh: &Mesh<N>,
+    v: u32,
+    star: &[u32],
+    directions: &[DVec3],
+    mobility: &[Mobility],
+    project: &(impl Fn(DVec3) -> DVec3 + Sync),
+    score: &(impl Fn([DVec3; N]) -> f64 + Sync),
+    target: f64,
+) -> Option<DVec3> {
+    let here = mesh.vertices[v as usize];
+    let points = |e: u32, at: DVec3| {
+        mesh.elements[e as usize].map(|w| {
+            if w == v {
+                at
+            } else {
+                mesh.vertices[w as usize]
+            }
+        })
+    };
+    // The worst score of the star with v at `at`, giving up once it cannot beat `floor`.
+    let star_score = |at: DVec3, floor: f64| {
+        let mut worst = f64::INFINITY;
+        for &e in star {
+            worst = worst.min(score(points(e, at)));
+            if worst <= floor {
+                break;
+            }
+        }
+        worst
+    };
+    let current = star_score(here, f64::NEG_INFINITY);
+    if current >= target {
+        return None;
+    }
+    let shortest = star
+        .iter()
+        .flat_map(|&e| mesh.elements[e as usize])
+        .filter(|&w| w != v)
+        .map(|w| (mesh.vertices[w as usize] - here).length())
+        .fold(f64::INFINITY, f64::min);
+    let mut best = (current, here);
+    for step in STEPS {
+        for d in directions {
+            let mut at = here + *d * (step * shortest);
+            if mobility[v as usize] == Mobility::OnBoundary {
+                at = project(at);
+            }
+            let s = star_score(at, best.0 + 1e-9);
+            if s > best.0 + 1e-9 {
+                best = (s, at);
+            }
+        }
+        // The largest step that helps wins: smaller ones are only tried when it does not.
+        if best.1 != here {
+            break;
+        }
+    }
+    (best.1 != here).then_some(best.1)
+}
+
+/// How each mesh vertex may move, from the grid points' signs and the minimizers' kinds.
+pub fn vertex_mobility(world: &mut World, count: usize) -> Vec<Mobility> {
+    use crate::components::{GridPoint, Minimizer, Sign, VertexId};
+    let dim = world.resource::<crate::resources::Domain>().dim;
+    let mut mobility = vec![Mobility::Free; count];
+    let mut grid = world.query::<(&VertexId, &GridPoint, &Sign)>();
+    for (id, point, sign) in grid.iter(world) {
+        mobility[id.0 as usize] = if point.key.on_root_boundary(dim) {
+            Mobility::Fixed
+        } else if sign.is_zero() {
+            Mobility::OnBoundary
+        } else {
+            Mobility::Free
+        };
+    }
+    let mut minimizers = world.query::<(&VertexId, &Minimizer)>();
+    for (id, m) in minimizers.iter(world) {
+        if m.on_boundary {
+            mobility[id.0 as usize] = Mobility::OnBoundary;
+        }
+    }
+    mobility
+}

@@ -1,0 +1,148 @@
+//! Refine stage: split leaf cells level by level until no cell is crowded.
+//!
+//! The splitting machinery (children inherit the boundary primitives of their parent that
+//! meet them) is shared by both dimensions; what makes a cell crowded is not: see [`quadtree`]
+//! and [`octree`].
+
+pub mod octree;
+pub mod quadtree;
+
+use bevy_ecs::prelude::*;
+use rayon::prelude::*;
+use smallvec::SmallVec;
+
+use crate::components::{BoundaryPiece, Cell, CellKey, CellMinimizers};
+use crate::geometry::Boundary;
+use crate::resources::{CellIndex, Domain, InputBoundary, RefineRequests};
+
+/// The minimizer link a cell has until the minimize stage gives it its minimizers.
+pub const PENDING_MINIMIZERS: CellMinimizers = CellMinimizers {
+    primary: Entity::PLACEHOLDER,
+    extra: None,
+};
+
+/// Spawns the root cell with every boundary primitive, if the tree is empty.
+pub fn ensure_root(world: &mut World) {
+    if !world.resource::<CellIndex>().0.is_empty() {
+        return;
+    }
+    let count = world.resource::<InputBoundary>().0.primitive_count() as u32;
+    let piece = BoundaryPiece {
+        primitives: (0..count).collect(),
+    };
+    let entity = world
+        .spawn((Cell { key: CellKey::ROOT }, piece, PENDING_MINIMIZERS))
+        .id();
+    world
+        .resource_mut::<CellIndex>()
+        .0
+        .insert(CellKey::ROOT, entity);
+}
+
+/// Splits each given leaf into its children, which inherit the primitives that meet them.
+/// Returns the new leaves. Cells are spawned with the [`PENDING_MINIMIZERS`] link, which the
+/// minimize stage overwrites in place (no archetype move for every cell).
+pub fn split_leaves(world: &mut World, leaves: &[Entity]) -> Vec<(Entity, CellKey)> {
+    let domain = *world.resource::<Domain>();
+    let boundary = world.resource::<InputBoundary>().0.clone();
+    let parents: Vec<(Entity, CellKey, &BoundaryPiece)> = leaves
+        .iter()
+        .map(|&e| {
+            let entity = world.entity(e);
+            (
+                e,
+                entity.get::<Cell>().unwrap().key,
+                entity.get::<BoundaryPiece>().unwrap(),
+            )
+        })
+        .collect();
+    let children: Vec<(Cell, BoundaryPiece, CellMinimizers)> = parents
+        .par_iter()
+        .flat_map_iter(|&(_, key, piece)| {
+            let boundary = &boundary;
+            key.children(domain.dim).map(move |child| {
+                (
+                    Cell { key: child },
+                    BoundaryPiece {
+                        primitives: primitives_in(
+                            boundary.as_ref(),
+                            &domain,
+                            child,
+                            &piece.primitives,
+                        ),
+                    },
+                    PENDING_MINIMIZERS,
+                )
+            })
+        })
+        .collect();
+    let parent_keys: Vec<(Entity, CellKey)> = parents.iter().map(|&(e, k, _)| (e, k)).collect();
+    for (entity, key) in parent_keys {
+        world.despawn(entity);
+        world.resource_mut::<CellIndex>().0.remove(&key);
+    }
+    let keys: Vec<CellKey> = children.iter().map(|(c, _, _)| c.key).collect();
+    let entities: Vec<Entity> = world.spawn_batch(children).collect();
+    let mut index = world.resource_mut::<CellIndex>();
+    index.0.reserve(keys.len());
+    for (&key, &entity) in keys.iter().zip(&entities) {
+        index.0.insert(key, entity);
+    }
+    entities.into_iter().zip(keys).collect()
+}
+
+/// The primitives among `candidates` that meet the cell, with a small tolerance so that a
+/// primitive on a shared side is seen by both cells.
+pub fn primitives_in(
+    boundary: &dyn Boundary,
+    domain: &Domain,
+    key: CellKey,
+    candidates: &[u32],
+) -> SmallVec<[u32; 6]> {
+    if candidates.is_empty() {
+        return SmallVec::new();
+    }
+    let (lo, hi) = domain.cell_box(key);
+    let pad = domain.cell_size(key) * 1e-6;
+    let (lo, hi) = (lo - pad, hi + pad);
+    candidates
+        .iter()
+        .copied()
+        .filter(|&p| boundary.primitive_meets_box(p, lo, hi))
+        .collect()
+}
+
+/// Splits, level after level, every leaf for which `crowded` says so; `crowded` sees the
+/// cell's key and boundary primitives. Leaves listed in [`RefineRequests`] are split first.
+pub fn refine_with(world: &mut World, crowded: impl Fn(CellKey, &[u32]) -> bool + Sync) {
+    ensure_root(world);
+    let requests = std::mem::take(&mut world.resource_mut::<RefineRequests>().0);
+    if !requests.is_empty() {
+        let index = world.resource::<CellIndex>();
+        let mut entities: Vec<Entity> = requests
+            .iter()
+            .filter_map(|k| index.0.get(k).copied())
+            .collect();
+        entities.sort_unstable();
+        entities.dedup();
+        split_leaves(world, &entities);
+    }
+    let mut frontier: Vec<(Entity, CellKey)> = {
+        let mut query = world.query::<(Entity, &Cell)>();
+        query.iter(world).map(|(e, c)| (e, c.key)).collect()
+    };
+    while !frontier.is_empty() {
+        let to_split: Vec<Entity> = {
+            let world: &World = world;
+            frontier
+                .par_iter()
+                .filter(|&&(e, key)| {
+                    let piece = world.get::<BoundaryPiece>(e).unwrap();
+                    crowded(key, &piece.primitives)
+                })
+                .map(|&(e, _)| e)
+                .collect()
+        };
+        frontier = split_leaves(world, &to_split);
+    }
+}
