@@ -1,9 +1,14 @@
-//! Output meshes: vertices, elements and a region tag per element.
+//! Output meshes: vertices, elements, a region tag per element, and the tagged boundary facets.
 //!
 //! 2D and 3D share one type: vertices are always 3D points (z = 0 in 2D) so that every
-//! writer and the report serve both dimensions.
+//! writer and the report serve both dimensions. Writers take tags and group names only from
+//! [`Mesh::cell_groups`], [`Mesh::cell_tags`], [`Mesh::boundary_groups`] and
+//! [`Mesh::facets`], so that new kinds of regions need no change in the writers.
 
 use glam::DVec3;
+use rustc_hash::FxHashSet;
+
+use crate::geometry::Boundary;
 
 /// Which side of the input boundary an element lies on.
 #[derive(
@@ -22,6 +27,47 @@ impl Region {
     pub fn tag(self) -> u32 {
         self as u32
     }
+
+    /// The group name written to files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Region::Interior => "interior",
+            Region::Exterior => "exterior",
+        }
+    }
+}
+
+/// Facets (edges in 2D, triangles in 3D) where two regions meet or where the mesh meets the
+/// root box, each with a boundary tag. Tags `1..=K` are the interfaces on the K closed
+/// components of the input, in input order; tag `K + 1` is the root box.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BoundaryFacets {
+    /// `N - 1` vertex indices per facet, flat; oriented outward from the region of lower tag
+    /// (interior) at interfaces and outward from the mesh on the box.
+    pub indices: Vec<u32>,
+    /// One tag per facet.
+    pub tags: Vec<u32>,
+    /// `(tag, name)` of every boundary tag that may occur, in tag order.
+    pub names: Vec<(u32, String)>,
+}
+
+impl BoundaryFacets {
+    /// Names for `components` interfaces and the box: `interface` alone for one component,
+    /// else `interface_1`, `interface_2`, …, then `box`.
+    pub fn names_for(components: usize) -> Vec<(u32, String)> {
+        let mut names: Vec<(u32, String)> = (1..=components as u32)
+            .map(|k| {
+                let name = if components == 1 {
+                    "interface".to_owned()
+                } else {
+                    format!("interface_{k}")
+                };
+                (k, name)
+            })
+            .collect();
+        names.push((components as u32 + 1, "box".to_owned()));
+        names
+    }
 }
 
 /// A simplicial mesh with `N` vertices per element: [`TriMesh`] (N = 3) or [`TetMesh`] (N = 4).
@@ -34,6 +80,8 @@ pub struct Mesh<const N: usize> {
     pub elements: Vec<[u32; N]>,
     /// One region per element.
     pub regions: Vec<Region>,
+    /// Interface and box facets with their tags; empty until the mesher (or a reader) fills it.
+    pub boundary: BoundaryFacets,
 }
 
 /// A planar triangle mesh.
@@ -55,12 +103,58 @@ impl<const N: usize> Mesh<N> {
         self.elements.is_empty()
     }
 
+    /// The tag of every element, in element order.
+    pub fn cell_tags(&self) -> impl ExactSizeIterator<Item = u32> + '_ {
+        self.regions.iter().map(|r| r.tag())
+    }
+
+    /// `(tag, name)` of the cell groups present, in tag order (`1 interior`, `2 exterior`).
+    pub fn cell_groups(&self) -> Vec<(u32, String)> {
+        let mut present: Vec<Region> = self.regions.clone();
+        present.sort_unstable();
+        present.dedup();
+        present
+            .into_iter()
+            .map(|r| (r.tag(), r.name().to_owned()))
+            .collect()
+    }
+
+    /// Number of boundary facets.
+    pub fn facet_count(&self) -> usize {
+        self.boundary.tags.len()
+    }
+
+    /// The boundary facets as `N - 1` vertex indices with their tag.
+    pub fn facets(&self) -> impl ExactSizeIterator<Item = (&[u32], u32)> + '_ {
+        self.boundary
+            .indices
+            .chunks_exact(N - 1)
+            .zip(self.boundary.tags.iter().copied())
+    }
+
+    /// `(tag, name)` of the boundary groups that have facets, in tag order.
+    pub fn boundary_groups(&self) -> Vec<(u32, String)> {
+        let present: FxHashSet<u32> = self.boundary.tags.iter().copied().collect();
+        self.boundary
+            .names
+            .iter()
+            .filter(|(tag, _)| present.contains(tag))
+            .cloned()
+            .collect()
+    }
+
+    /// Number of facets with boundary tag `tag`.
+    pub fn facets_tagged(&self, tag: u32) -> usize {
+        self.boundary.tags.iter().filter(|&&t| t == tag).count()
+    }
+
     /// The sub-mesh of the elements in `region`, with unused vertices dropped.
     pub fn region(&self, region: Region) -> Mesh<N> {
         self.filter(|r| r == region)
     }
 
     /// The sub-mesh of the elements whose region passes `keep`, with unused vertices dropped.
+    /// Boundary facets stay when all their vertices do.
     pub fn filter(&self, keep: impl Fn(Region) -> bool) -> Mesh<N> {
         let mut remap = vec![u32::MAX; self.vertices.len()];
         let mut out = Mesh::default();
@@ -79,7 +173,67 @@ impl<const N: usize> Mesh<N> {
             out.elements.push(new_element);
             out.regions.push(region);
         }
+        out.boundary.names = self.boundary.names.clone();
+        for (facet, tag) in self.facets() {
+            if facet.iter().all(|&v| remap[v as usize] != u32::MAX) {
+                out.boundary
+                    .indices
+                    .extend(facet.iter().map(|&v| remap[v as usize]));
+                out.boundary.tags.push(tag);
+            }
+        }
         out
+    }
+
+    /// Finds the boundary facets: faces where two regions meet (tagged by the closed input
+    /// component nearest to their centre) and faces of the mesh on a side of the root box
+    /// `[lo, hi]`. `eps` is the distance within which a vertex counts as on the box.
+    pub fn find_boundary(&mut self, root_box: (DVec3, DVec3), eps: f64, input: &dyn Boundary) {
+        let (component_of, components) = input.primitive_components();
+        let names = BoundaryFacets::names_for(components.max(1));
+        let box_tag = names.last().map_or(1, |(tag, _)| *tag);
+        let (lo, hi) = root_box;
+        let on_box = |facet: &[u32]| {
+            let points: Vec<DVec3> = facet.iter().map(|&v| self.vertices[v as usize]).collect();
+            (0..Self::DIM).any(|a| {
+                points.iter().all(|p| (p[a] - lo[a]).abs() <= eps)
+                    || points.iter().all(|p| (p[a] - hi[a]).abs() <= eps)
+            })
+        };
+        let mut regions = self.regions.clone();
+        regions.sort_unstable();
+        regions.dedup();
+        let mut seen: FxHashSet<Vec<u32>> = FxHashSet::default();
+        let mut facets = BoundaryFacets {
+            names,
+            ..BoundaryFacets::default()
+        };
+        for region in regions {
+            for facet in crate::check::region_boundary(self, region) {
+                let tag = if on_box(&facet) {
+                    box_tag
+                } else {
+                    let mut key = facet.clone();
+                    key.sort_unstable();
+                    if !seen.insert(key) {
+                        continue;
+                    }
+                    if components <= 1 {
+                        1
+                    } else {
+                        let centre = facet
+                            .iter()
+                            .map(|&v| self.vertices[v as usize])
+                            .sum::<DVec3>()
+                            / facet.len() as f64;
+                        component_of[input.closest(centre).primitive as usize] + 1
+                    }
+                };
+                facets.indices.extend_from_slice(&facet);
+                facets.tags.push(tag);
+            }
+        }
+        self.boundary = facets;
     }
 }
 
@@ -87,18 +241,61 @@ impl<const N: usize> Mesh<N> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn region_filter_drops_unused_vertices() {
-        let mesh = TriMesh {
-            vertices: vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::ONE],
+    fn two_triangles() -> TriMesh {
+        TriMesh {
+            vertices: vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::ONE.with_z(0.0)],
             elements: vec![[0, 1, 2], [1, 3, 2]],
             regions: vec![Region::Interior, Region::Exterior],
-        };
+            ..TriMesh::default()
+        }
+    }
+
+    #[test]
+    fn region_filter_drops_unused_vertices() {
+        let mesh = two_triangles();
         let inner = mesh.region(Region::Interior);
         assert_eq!(inner.vertices.len(), 3);
         assert_eq!(inner.elements, vec![[0, 1, 2]]);
         let outer = mesh.region(Region::Exterior);
         assert_eq!(outer.elements, vec![[0, 1, 2]]);
         assert_eq!(outer.vertices[0], DVec3::X);
+    }
+
+    #[test]
+    fn boundary_facets_of_two_triangles_in_the_unit_square() {
+        let mut mesh = two_triangles();
+        let curve = crate::geometry::curve::Curve::new(
+            vec![vec![
+                glam::DVec2::new(1.0, 0.0),
+                glam::DVec2::new(0.0, 1.0),
+                glam::DVec2::new(-1.0, -1.0),
+            ]],
+            crate::geometry::curve::Sampling {
+                max_turn_deg: 10.0,
+                chord_error: 0.1,
+            },
+        )
+        .unwrap();
+        mesh.find_boundary((DVec3::ZERO, DVec3::ONE.with_z(0.0)), 1e-9, &curve);
+        // The diagonal is the interface, the four sides the box.
+        assert_eq!(mesh.facet_count(), 5);
+        assert_eq!(
+            mesh.boundary_groups(),
+            [(1, "interface".to_owned()), (2, "box".to_owned())]
+        );
+        assert_eq!(mesh.facets_tagged(1), 1);
+        assert_eq!(mesh.facets_tagged(2), 4);
+        let (diagonal, _) = mesh.facets().find(|(_, t)| *t == 1).unwrap();
+        // Oriented with the interior on its left: from (1, 0) to (0, 1).
+        assert_eq!(diagonal, [1, 2]);
+        assert_eq!(
+            mesh.cell_groups(),
+            [(1, "interior".to_owned()), (2, "exterior".to_owned())]
+        );
+
+        // The interior triangle keeps the interface and the two box sides it has.
+        let inner = mesh.region(Region::Interior);
+        assert_eq!(inner.facets_tagged(1), 1);
+        assert_eq!(inner.facets_tagged(2), 2);
     }
 }

@@ -106,10 +106,15 @@ pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> MeshRe
     let mesh = run_with_repair::<N>(pipeline, rounds);
     let region = options.region;
     let world = pipeline.world();
+    let input = world.resource::<InputBoundary>().0.clone();
+    let root_box = world.resource::<Domain>().bounds();
+    let mut mesh = mesh.filter(|r| region.keeps(r));
+    let eps = 1e-9 * (root_box.1 - root_box.0).length();
+    mesh.find_boundary(root_box, eps, input.as_ref());
     MeshResult {
-        mesh: mesh.filter(|r| region.keeps(r)),
-        boundary: world.resource::<InputBoundary>().0.clone(),
-        root_box: world.resource::<Domain>().bounds(),
+        mesh,
+        boundary: input,
+        root_box,
         stages: pipeline.stage_seconds(),
         quality: world.get_resource::<QualityOutcome>().copied(),
         extra_minimizers: extra_minimizer_count(world),

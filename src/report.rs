@@ -72,17 +72,48 @@ impl<const N: usize> MeshResult<N> {
 
     /// The JSON report.
     pub fn report(&self) -> Report {
-        let check = self.check();
+        Report {
+            hausdorff_rel: self.hausdorff_rel(),
+            quality_stage: self.quality,
+            extra_minimizers: self.extra_minimizers,
+            stages: self.stages.clone(),
+            total_seconds: self.stages.iter().map(|s| s.seconds).sum(),
+            ..Report::of_check(&self.mesh, &self.check())
+        }
+    }
+}
+
+/// Elements or facets per group, as the report lists them.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct GroupCount {
+    pub tag: u32,
+    pub name: String,
+    pub count: usize,
+}
+
+impl Report {
+    /// The measures of any mesh and its check: what `dcmesh check` reports. The parts that
+    /// need the input or the pipeline are empty (`hausdorff_rel` is NaN, written as null).
+    pub fn of_check<const N: usize>(mesh: &Mesh<N>, check: &MeshCheck) -> Report {
         let angles = &check.angles;
         let finite = |x: f64| if x.is_finite() { Some(x) } else { None };
         let (min, max) = (finite(angles.min_deg), finite(angles.max_deg));
         let three_d = N == 4;
         Report {
             dimension: N - 1,
-            vertices: self.mesh.vertices.len(),
-            elements: self.mesh.elements.len(),
+            vertices: mesh.vertices.len(),
+            elements: mesh.elements.len(),
             interior_elements: check.interior_elements,
             exterior_elements: check.exterior_elements,
+            boundary_facets: mesh
+                .boundary_groups()
+                .into_iter()
+                .map(|(tag, name)| GroupCount {
+                    tag,
+                    name,
+                    count: mesh.facets_tagged(tag),
+                })
+                .collect(),
             angle_min_deg: min,
             angle_max_deg: max,
             histogram: angles.histogram.clone(),
@@ -91,13 +122,13 @@ impl<const N: usize> MeshResult<N> {
             dihedral_histogram: three_d.then(|| angles.histogram.clone()),
             target_deg: angles.target_deg,
             outside_target: angles.below_target + angles.above_target,
-            hausdorff_rel: self.hausdorff_rel(),
+            hausdorff_rel: f64::NAN,
             valid: check.is_valid(),
             problems: check.problems(),
-            quality_stage: self.quality,
-            extra_minimizers: self.extra_minimizers,
-            stages: self.stages.clone(),
-            total_seconds: self.stages.iter().map(|s| s.seconds).sum(),
+            quality_stage: None,
+            extra_minimizers: 0,
+            stages: Vec::new(),
+            total_seconds: 0.0,
         }
     }
 }
@@ -111,6 +142,8 @@ pub struct Report {
     pub elements: usize,
     pub interior_elements: usize,
     pub exterior_elements: usize,
+    /// Boundary facets per boundary group (`interface`…, `box`), as written to the files.
+    pub boundary_facets: Vec<GroupCount>,
     /// Smallest and largest corner angle (2D) or dihedral angle (3D), in degrees.
     pub angle_min_deg: Option<f64>,
     pub angle_max_deg: Option<f64>,

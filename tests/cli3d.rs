@@ -209,7 +209,13 @@ fn region_both_tags_interior_and_exterior_in_the_msh() {
         .collect();
     assert_eq!(
         names,
-        ["2", "3 1 \"interior\"", "3 2 \"exterior\""],
+        [
+            "4",
+            "2 1 \"interface\"",
+            "2 2 \"box\"",
+            "3 1 \"interior\"",
+            "3 2 \"exterior\""
+        ],
         "$PhysicalNames of\n{}",
         &msh[..msh.len().min(600)]
     );

@@ -1,4 +1,5 @@
-//! The `dcmesh` command line: `dcmesh tri` for closed curves, `dcmesh tet` for closed surfaces.
+//! The `dcmesh` command line: `dcmesh tri` for closed curves, `dcmesh tet` for closed surfaces,
+//! `dcmesh check` for any triangle or tetrahedral mesh.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -19,19 +20,49 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Triangulate the inside and/or outside of closed curves (.svg, .geojson, .json).
+    /// Triangulate the inside and/or outside of closed curves (.svg, .geojson, .json, .poly).
     Tri(Common),
-    /// Tetrahedralize the inside and/or outside of closed surfaces (.obj, .gltf, .glb, .stl, .off).
+    /// Tetrahedralize the inside and/or outside of closed surfaces (.obj, .gltf, .glb, .stl,
+    /// .off, .ply, .msh).
     Tet(Common),
+    /// Check any triangle or tetrahedral mesh (.vtu, .vtk, .msh, .mesh, .node + .ele) with
+    /// the invariants and measures of the meshing report. Exits with 2 when it is invalid.
+    Check(CheckArgs),
+}
+
+#[derive(Args)]
+struct CheckArgs {
+    /// The mesh to check.
+    mesh: PathBuf,
+    /// Write the JSON report here (the keys of the meshing report).
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Write the angle (2D) or dihedral (3D) histogram here as SVG.
+    #[arg(long)]
+    histogram: Option<PathBuf>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(Args)]
 struct Common {
     /// Input file.
     input: PathBuf,
-    /// Output mesh; the format follows the extension: .vtu, .msh (Gmsh 4.1), .mesh (Medit), .obj, .ply.
+    /// Output mesh; the format follows the extension: .vtu, .vtk, .msh (Gmsh 4.1), .mesh
+    /// (Medit), .inp (Abaqus), or .obj / .ply (the region boundary triangles; 2D: the
+    /// triangles).
     #[arg(short, long)]
     output: PathBuf,
+    /// Write .msh and .vtk in their binary form.
+    #[arg(long)]
+    binary: bool,
+    /// Write the angle (2D) or dihedral (3D) histogram here as SVG.
+    #[arg(long)]
+    histogram: Option<PathBuf>,
+    /// 2D: write the mesh here as SVG, regions coloured and boundary drawn.
+    #[arg(long)]
+    picture: Option<PathBuf>,
     /// Which region to mesh: interior, exterior (out to the root box) or both (tagged 1 and 2).
     #[arg(long, default_value = "interior")]
     region: RegionSelection,
@@ -90,11 +121,13 @@ impl Common {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match &cli.command {
-        Command::Tri(args) => run(args, 2),
-        Command::Tet(args) => run(args, 3),
+        Command::Tri(args) => run(args, 2).map(|()| true),
+        Command::Tet(args) => run(args, 3).map(|()| true),
+        Command::Check(args) => check(args),
     };
     match outcome {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(2),
         Err(message) => {
             eprintln!("dcmesh: error: {message}");
             ExitCode::FAILURE
@@ -105,9 +138,18 @@ fn main() -> ExitCode {
 fn run(args: &Common, dimension: usize) -> Result<(), String> {
     if !dcmesh::io::is_mesh_format(&args.output) {
         return Err(format!(
-            "{}: unknown output format (expected .vtu, .msh, .mesh, .obj or .ply)",
-            args.output.display()
+            "{}: unknown output format (expected {})",
+            args.output.display(),
+            dcmesh::io::MESH_OUTPUTS
         ));
+    }
+    if dimension == 3 && args.picture.is_some() {
+        return Err("--picture draws 2D meshes only (dcmesh tri)".into());
+    }
+    for path in [&args.histogram, &args.picture].into_iter().flatten() {
+        if dcmesh::io::extension(path) != "svg" {
+            return Err(format!("{}: pictures are written as .svg", path.display()));
+        }
     }
     let options = args.options(dimension);
     let start = std::time::Instant::now();
@@ -150,9 +192,16 @@ fn finish<const N: usize>(
             report.problems.join("; ")
         ));
     }
-    dcmesh::io::write_mesh(&args.output, &result.mesh).map_err(|e| e.to_string())?;
+    dcmesh::io::write_mesh_as(&args.output, &result.mesh, args.binary)
+        .map_err(|e| e.to_string())?;
     if let Some(path) = &args.report {
         write_report(path, args, options, &report).map_err(|e| e.to_string())?;
+    }
+    if let Some(path) = &args.histogram {
+        write_histogram(path, &report).map_err(|e| e.to_string())?;
+    }
+    if let Some(path) = &args.picture {
+        write_picture(path, &result.mesh).map_err(|e| e.to_string())?;
     }
     if !args.quiet {
         let range = |lo: Option<f64>, hi: Option<f64>| {
@@ -199,4 +248,98 @@ fn write_report(
         serde_json::to_writer_pretty(&mut *w, &value)?;
         writeln!(w)
     })
+}
+
+/// The histogram of `report` as SVG.
+fn write_histogram(path: &Path, report: &dcmesh::Report) -> dcmesh::Result<()> {
+    let kind = if report.dimension == 2 {
+        "triangle angles"
+    } else {
+        "dihedral angles"
+    };
+    let label = format!(
+        "{kind} of {} elements, [{:.2}°, {:.2}°]",
+        report.elements,
+        report.angle_min_deg.unwrap_or(f64::NAN),
+        report.angle_max_deg.unwrap_or(f64::NAN)
+    );
+    dcmesh::io::write_atomic(path, |w| {
+        dcmesh::picture::histogram_svg(w, &report.histogram, report.target_deg, &label)
+    })
+}
+
+/// A 2D mesh as SVG (3D meshes have no picture).
+fn write_picture<const N: usize>(path: &Path, mesh: &dcmesh::Mesh<N>) -> dcmesh::Result<()> {
+    let triangles = dcmesh::TriMesh {
+        vertices: mesh.vertices.clone(),
+        elements: mesh.elements.iter().map(|e| [e[0], e[1], e[2]]).collect(),
+        regions: mesh.regions.clone(),
+        boundary: mesh.boundary.clone(),
+    };
+    let label = format!("{} triangles", triangles.elements.len());
+    dcmesh::io::write_atomic(path, |w| dcmesh::picture::mesh_svg(w, &triangles, &label))
+}
+
+/// `dcmesh check`: Ok(valid) once the report and histogram are written.
+fn check(args: &CheckArgs) -> Result<bool, String> {
+    if let Some(path) = &args.histogram
+        && dcmesh::io::extension(path) != "svg"
+    {
+        return Err(format!("{}: pictures are written as .svg", path.display()));
+    }
+    let mesh = dcmesh::io::read_mesh(&args.mesh).map_err(|e| e.to_string())?;
+    let report = match &mesh {
+        dcmesh::io::AnyMesh::Tri(m) => checked(m),
+        dcmesh::io::AnyMesh::Tet(m) => checked(m),
+    };
+    if let Some(path) = &args.report {
+        let mut value = serde_json::to_value(&report).expect("reports serialize");
+        if let Some(map) = value.as_object_mut() {
+            map.insert("input".into(), args.mesh.display().to_string().into());
+        }
+        dcmesh::io::write_atomic(path, |w| {
+            serde_json::to_writer_pretty(&mut *w, &value)?;
+            writeln!(w)
+        })
+        .map_err(|e| e.to_string())?;
+    }
+    if let Some(path) = &args.histogram {
+        write_histogram(path, &report).map_err(|e| e.to_string())?;
+    }
+    if !args.quiet {
+        println!(
+            "{}: {} {}, {} vertices, {} [{:.2}°, {:.2}°] (target [{}°, {}°], {} outside), {}",
+            args.mesh.display(),
+            report.elements,
+            if report.dimension == 2 {
+                "triangles"
+            } else {
+                "tetrahedra"
+            },
+            report.vertices,
+            if report.dimension == 2 {
+                "angles"
+            } else {
+                "dihedral angles"
+            },
+            report.angle_min_deg.unwrap_or(f64::NAN),
+            report.angle_max_deg.unwrap_or(f64::NAN),
+            report.target_deg.0,
+            report.target_deg.1,
+            report.outside_target,
+            if report.valid {
+                "valid".to_owned()
+            } else {
+                format!("INVALID: {}", report.problems.join("; "))
+            }
+        );
+    }
+    Ok(report.valid)
+}
+
+/// The report of a mesh read from a file (no root box or input: the box faces are those on
+/// the bounding box of the region boundaries).
+fn checked<const N: usize>(mesh: &dcmesh::Mesh<N>) -> dcmesh::Report {
+    let check = dcmesh::check::check(mesh, &dcmesh::check::CheckOptions::default(), None);
+    dcmesh::Report::of_check(mesh, &check)
 }

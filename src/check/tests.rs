@@ -13,6 +13,7 @@ fn tri(vertices: Vec<DVec3>, elements: Vec<[u32; 3]>) -> TriMesh {
         vertices,
         elements,
         regions,
+        ..Default::default()
     }
 }
 
@@ -102,6 +103,7 @@ fn cube_grid(k: usize, radius: f64) -> TetMesh {
         vertices,
         elements,
         regions,
+        ..Default::default()
     }
 }
 
@@ -240,6 +242,7 @@ fn square_annulus() -> TriMesh {
         vertices,
         elements,
         regions,
+        ..Default::default()
     }
 }
 
@@ -349,6 +352,7 @@ fn two_tets_sharing_a_face() {
         vertices,
         elements,
         regions: vec![Region::Interior; 2],
+        ..Default::default()
     };
     let c = check(&mesh, &CheckOptions::default(), None);
     c.assert_valid();
@@ -385,6 +389,7 @@ fn cube_in_six_and_five_tets() {
             vertices: vertices.clone(),
             elements,
             regions: Vec::new(),
+            ..Default::default()
         };
         // One tet inside: the last one (with five tets, the first is the central one, and
         // the corner tets left around it would only share edges).
@@ -447,6 +452,7 @@ fn cube_grid_defects() {
         vertices: vertices.clone(),
         regions: vec![Region::Interior; 12],
         elements,
+        ..Default::default()
     };
     let c = check(&mesh, &CheckOptions::default(), None);
     assert_eq!(
@@ -465,6 +471,7 @@ fn cube_grid_defects() {
         vertices,
         regions: vec![Region::Interior; 12],
         elements,
+        ..Default::default()
     };
     let c = check(&mesh, &CheckOptions::default(), None);
     assert_eq!(c.open_boundary, 0);
@@ -485,6 +492,7 @@ fn zero_volume_sliver_is_non_positive() {
         vertices,
         elements: vec![[0, 1, 2, 4], [1, 3, 2, 4], [0, 1, 3, 2]],
         regions: vec![Region::Interior; 3],
+        ..Default::default()
     };
     let c = check(&mesh, &CheckOptions::default(), None);
     assert_eq!((c.non_positive, c.first_non_positive), (1, Some(2)));
@@ -611,6 +619,7 @@ fn binned_angles_match_exact_angles() {
             .collect(),
         regions: vec![Region::Interior; 10_000],
         vertices: points.clone(),
+        ..Default::default()
     };
     let exact: Vec<f64> = points
         .chunks(4)
@@ -623,6 +632,7 @@ fn binned_angles_match_exact_angles() {
         elements: (0..13_333).map(|t| [0, 1, 2].map(|k| 3 * t + k)).collect(),
         regions: vec![Region::Interior; 13_333],
         vertices: flat.clone(),
+        ..Default::default()
     };
     let exact: Vec<f64> = flat
         .chunks_exact(3)

@@ -40,6 +40,11 @@ pub trait Boundary: Send + Sync + 'static {
     /// Symmetric Hausdorff distance between the boundary and mesh faces (segments in 2D,
     /// triangles in 3D, as point lists), absolute.
     fn hausdorff(&self, faces: &[Vec<DVec3>]) -> f64;
+    /// The closed component (loop, connected surface) of every primitive, numbered from 0 in
+    /// input order, and the number of components.
+    fn primitive_components(&self) -> (Vec<u32>, usize) {
+        (vec![0; self.primitive_count()], 1)
+    }
 }
 
 impl Boundary for curve::Curve {
@@ -91,5 +96,9 @@ impl Boundary for curve::Curve {
             .map(|f| [f[0].truncate(), f[1].truncate()])
             .collect();
         hausdorff::hausdorff_2d(&segments, &self.loops())
+    }
+
+    fn primitive_components(&self) -> (Vec<u32>, usize) {
+        (self.segment_loop.clone(), self.loop_starts.len() - 1)
     }
 }

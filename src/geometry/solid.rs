@@ -120,4 +120,8 @@ impl Boundary for Solid {
         let mesh: Vec<[DVec3; 3]> = faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
         crate::geometry::hausdorff::hausdorff_3d(&mesh, &self.corners)
     }
+
+    fn primitive_components(&self) -> (Vec<u32>, usize) {
+        self.surface.components()
+    }
 }

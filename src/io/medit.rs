@@ -1,14 +1,18 @@
-//! Medit `.mesh` writer (ASCII, `MeshVersionFormatted 2`: double precision).
+//! Medit `.mesh` (ASCII, `MeshVersionFormatted 2`: double precision): writer and reader.
 //!
 //! Triangle meshes are written in `Dimension 2` (two coordinates per vertex), tetrahedral
-//! meshes in `Dimension 3`. Vertices carry reference 0; every element carries its region tag
-//! (1 interior, 2 exterior) as reference. Indices are 1-based.
+//! meshes in `Dimension 3`. Vertices carry reference 0; every element carries its cell tag
+//! as reference, and the boundary facets follow as `Edges` (2D) or `Triangles` (3D) with their
+//! boundary tag as reference. Indices are 1-based.
 //!
 //! This file also holds the small ASCII formatting buffer shared by the text writers
-//! ([`Text`], used by `msh` and `ply` too).
+//! ([`Text`], used by `msh`, `ply`, `vtk` and `inp` too).
 
 use std::io::{self, Write};
 
+use glam::DVec3;
+
+use super::cells::{Cursor, MeshData, finite_point, one_based};
 use crate::mesh::Mesh;
 
 /// Writes `mesh` as a Medit mesh: `Triangles` for N = 3, `Tetrahedra` for N = 4.
@@ -29,22 +33,121 @@ pub fn write<const N: usize>(w: &mut dyn Write, mesh: &Mesh<N>) -> io::Result<()
         out.str(" 0");
         out.end_line()?;
     }
-    out.str(if N == 3 {
-        "\nTriangles\n"
+    let (cells, facets) = if N == 3 {
+        ("Triangles", "Edges")
     } else {
-        "\nTetrahedra\n"
-    })
-    .uint(mesh.elements.len() as u64);
-    out.end_line()?;
-    for (element, region) in mesh.elements.iter().zip(&mesh.regions) {
-        for &v in element {
-            out.uint(v as u64 + 1).space();
-        }
-        out.uint(region.tag() as u64);
+        ("Tetrahedra", "Triangles")
+    };
+    let section = |out: &mut Text,
+                   name: &str,
+                   count: usize,
+                   items: &mut dyn Iterator<Item = (&[u32], u32)>|
+     -> io::Result<()> {
+        out.str("\n").str(name).str("\n").uint(count as u64);
         out.end_line()?;
+        for (nodes, tag) in items {
+            for &v in nodes {
+                out.uint(v as u64 + 1).space();
+            }
+            out.uint(tag as u64);
+            out.end_line()?;
+        }
+        Ok(())
+    };
+    let mut elements = mesh.elements.iter().map(|e| &e[..]).zip(mesh.cell_tags());
+    section(&mut out, cells, mesh.elements.len(), &mut elements)?;
+    if mesh.facet_count() > 0 {
+        section(&mut out, facets, mesh.facet_count(), &mut mesh.facets())?;
     }
     out.str("\nEnd\n");
     out.finish()
+}
+
+/// Values per entry of the Medit sections the reader skips.
+const SKIPPED: [(&str, usize); 12] = [
+    ("Corners", 1),
+    ("Ridges", 1),
+    ("RequiredVertices", 1),
+    ("RequiredEdges", 1),
+    ("RequiredTriangles", 1),
+    ("Quadrilaterals", 5),
+    ("Hexahedra", 9),
+    ("Prisms", 7),
+    ("Normals", 3),
+    ("Tangents", 3),
+    ("NormalAtVertices", 2),
+    ("TangentAtEdges", 3),
+];
+
+/// Reads an ASCII Medit mesh: vertices, edges, triangles and tetrahedra with their references.
+pub fn read(bytes: &[u8]) -> Result<MeshData, String> {
+    let mut c = Cursor::new(bytes);
+    let mut data = MeshData::default();
+    let mut dim = 0usize;
+    let limit = bytes.len();
+    let mut nodes: Vec<u32> = Vec::new();
+    while let Some(keyword) = c.token() {
+        if keyword.starts_with('#') {
+            c.next_line();
+            continue;
+        }
+        match keyword {
+            "MeshVersionFormatted" => {
+                c.parse::<u32>("the version")?;
+            }
+            "Dimension" => {
+                dim = c.parse("the dimension")?;
+                if dim != 2 && dim != 3 {
+                    return Err(c.error(format!("dimension {dim} (expected 2 or 3)")));
+                }
+            }
+            "Vertices" => {
+                if dim == 0 {
+                    return Err(c.error("Vertices before Dimension"));
+                }
+                let n = c.count("the number of vertices", limit)?;
+                for _ in 0..n {
+                    let mut p = DVec3::ZERO;
+                    for k in 0..dim {
+                        p[k] = c.parse("a coordinate")?;
+                    }
+                    c.parse::<i64>("a vertex reference")?;
+                    data.points.push(finite_point(p, &c)?);
+                }
+            }
+            "Edges" | "Triangles" | "Tetrahedra" => {
+                let per = match keyword {
+                    "Edges" => 2,
+                    "Triangles" => 3,
+                    _ => 4,
+                };
+                let n = c.count(&format!("the number of {}", keyword.to_lowercase()), limit)?;
+                for _ in 0..n {
+                    nodes.clear();
+                    for _ in 0..per {
+                        let v: u64 = c.parse("a vertex number")?;
+                        nodes.push(one_based(v, &c)?);
+                    }
+                    let tag: i64 = c.parse("a reference")?;
+                    data.push(per, &nodes, &[tag.unsigned_abs() as u32]);
+                }
+            }
+            "End" => break,
+            other => {
+                let Some(&(_, per)) = SKIPPED.iter().find(|(name, _)| *name == other) else {
+                    return Err(c.error(format!("unknown section '{other}'")));
+                };
+                let n = c.count("an entry count", limit)?;
+                for _ in 0..n * per {
+                    c.parse::<f64>("a value")?;
+                }
+            }
+        }
+    }
+    if data.points.is_empty() {
+        return Err("no Vertices section: not a Medit mesh".into());
+    }
+    Ok(data)
 }
 
 /// Rejects meshes the writers cannot express: elements other than triangles (N = 3) and
@@ -133,14 +236,25 @@ impl<'w> Text<'w> {
         self
     }
 
-    /// Ends the line and passes the buffer on once it is large.
-    pub(crate) fn end_line(&mut self) -> io::Result<()> {
-        self.buf.push(b'\n');
+    /// Appends raw bytes (binary formats).
+    pub(crate) fn raw(&mut self, bytes: &[u8]) -> &mut Self {
+        self.buf.extend_from_slice(bytes);
+        self
+    }
+
+    /// Passes the buffer on once it is large.
+    pub(crate) fn spill(&mut self) -> io::Result<()> {
         if self.buf.len() >= FLUSH_AT {
             self.out.write_all(&self.buf)?;
             self.buf.clear();
         }
         Ok(())
+    }
+
+    /// Ends the line and passes the buffer on once it is large.
+    pub(crate) fn end_line(&mut self) -> io::Result<()> {
+        self.buf.push(b'\n');
+        self.spill()
     }
 
     /// Writes what is left and flushes the writer.
@@ -168,6 +282,7 @@ pub(crate) mod tests {
             ],
             elements: vec![[0, 1, 2], [0, 2, 3]],
             regions: vec![Region::Interior, Region::Exterior],
+            ..Default::default()
         }
     }
 
@@ -183,6 +298,7 @@ pub(crate) mod tests {
             ],
             elements: vec![[0, 1, 2, 3], [0, 2, 1, 4]],
             regions: vec![Region::Interior, Region::Exterior],
+            ..Default::default()
         }
     }
 
@@ -224,6 +340,52 @@ pub(crate) mod tests {
         let text = String::from_utf8(bytes).unwrap();
         assert_eq!(text.lines().count(), 100_000);
         assert_eq!(text.lines().last(), Some("99999"));
+    }
+
+    #[test]
+    fn reads_back_with_facets() {
+        use crate::io::cells::AnyMesh;
+        let mut mesh = two_tets();
+        mesh.boundary = crate::mesh::BoundaryFacets {
+            indices: vec![0, 1, 3, 0, 3, 2],
+            tags: vec![1, 2],
+            names: crate::mesh::BoundaryFacets::names_for(1),
+        };
+        let text = to_string(&mesh);
+        assert!(text.contains("\nTriangles\n2\n1 2 4 1\n1 4 3 2\n"));
+        let AnyMesh::Tet(back) = read(text.as_bytes()).unwrap().into_mesh().unwrap() else {
+            panic!("expected tetrahedra")
+        };
+        assert_eq!(back.vertices, mesh.vertices);
+        assert_eq!(back.elements, mesh.elements);
+        assert_eq!(back.regions, mesh.regions);
+        assert_eq!(back.boundary.indices, mesh.boundary.indices);
+        let AnyMesh::Tri(back) = read(to_string(&two_triangles()).as_bytes())
+            .unwrap()
+            .into_mesh()
+            .unwrap()
+        else {
+            panic!("expected triangles")
+        };
+        assert_eq!(back, two_triangles());
+        for (text, expected) in [
+            ("Vertices 1 0 0 0", "before Dimension"),
+            ("Dimension 4", "dimension 4"),
+            ("Dimension 2 Vertices 2 0 0 0", "ends where a coordinate"),
+            (
+                "Dimension 2 Vertices 1 0 0 0 Triangles 1 1 2 0 1",
+                "vertex number 0",
+            ),
+            (
+                "Dimension 2 Vertices 1 0 0 0 Bogus 1",
+                "unknown section 'Bogus'",
+            ),
+            ("Dimension 2 Vertices 1 nan 0 0", "not finite"),
+            ("Dimension 2 End", "no Vertices"),
+        ] {
+            let error = read(text.as_bytes()).unwrap_err();
+            assert!(error.contains(expected), "{expected}: {error}");
+        }
     }
 
     #[test]
@@ -382,7 +544,11 @@ pub(crate) mod tests {
         type Writer<const N: usize> = fn(&mut dyn Write, &Mesh<N>) -> io::Result<()>;
         let formats: [(&str, Writer<4>, Writer<3>); 4] = [
             ("vtu", super::super::vtu::write, super::super::vtu::write),
-            ("msh", super::super::msh::write, super::super::msh::write),
+            (
+                "msh",
+                |w, m| super::super::msh::write(w, m, false),
+                |w, m| super::super::msh::write(w, m, false),
+            ),
             ("mesh", write, write),
             ("ply", super::super::ply::write, super::super::ply::write),
         ];

@@ -11,16 +11,23 @@ use crate::geometry::contour::Contour;
 use crate::geometry::surface::Surface;
 use crate::mesh::Mesh;
 
+pub mod cells;
 pub mod geojson;
 pub mod gltf;
+pub mod inp;
 pub mod medit;
 pub mod msh;
+pub mod node;
 pub mod obj;
 pub mod off;
 pub mod ply;
+pub mod poly;
 pub mod stl;
 pub mod svg;
+pub mod vtk;
 pub mod vtu;
+
+pub use cells::{AnyMesh, MeshData};
 
 /// Lower-case extension of `path`, or "" when it has none.
 pub fn extension(path: &Path) -> String {
@@ -28,6 +35,14 @@ pub fn extension(path: &Path) -> String {
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase()
+}
+
+/// A parser's message as an error naming the file.
+fn parse_error(path: &Path) -> impl Fn(String) -> Error + '_ {
+    move |message| Error::Parse {
+        path: path.to_owned(),
+        message,
+    }
 }
 
 fn read_text(path: &Path) -> Result<String> {
@@ -52,16 +67,18 @@ fn read_bytes(path: &Path) -> Result<Vec<u8>> {
     Ok(bytes)
 }
 
-/// Reads the closed outlines of a 2D input: `.svg`, or `.geojson` / `.json`.
+/// Reads the closed outlines of a 2D input: `.svg`, `.geojson` / `.json`, or Triangle's
+/// `.poly` (its segments joined into loops).
 pub fn read_contours(path: &Path) -> Result<Vec<Contour>> {
     let contours = match extension(path).as_str() {
         "svg" => svg::read(path, &read_text(path)?)?,
         "geojson" | "json" => geojson::read(path, &read_text(path)?)?,
+        "poly" => poly::read(&read_bytes(path)?).map_err(parse_error(path))?,
         other => {
             return Err(Error::Parse {
                 path: path.to_owned(),
                 message: format!(
-                    "unknown 2D input format '.{other}' (expected .svg, .geojson or .json)"
+                    "unknown 2D input format '.{other}' (expected .svg, .geojson, .json or .poly)"
                 ),
             });
         }
@@ -75,7 +92,8 @@ pub fn read_contours(path: &Path) -> Result<Vec<Contour>> {
     Ok(contours)
 }
 
-/// Reads a closed triangle surface: `.obj`, `.gltf`, `.glb`, `.stl` or `.off`.
+/// Reads a closed triangle surface: `.obj`, `.gltf`, `.glb`, `.stl`, `.off`, `.ply` or the
+/// triangles of a Gmsh `.msh`.
 /// The surface is not validated here; see [`Surface::validate`].
 pub fn read_surface(path: &Path) -> Result<Surface> {
     let surface = match extension(path).as_str() {
@@ -89,11 +107,14 @@ pub fn read_surface(path: &Path) -> Result<Surface> {
         }
         "stl" => stl::read(path, &read_bytes(path)?)?,
         "off" => off::read(path, &read_text(path)?)?,
+        "ply" => ply::read(&read_bytes(path)?).map_err(parse_error(path))?,
+        "msh" => msh::read_surface(&read_bytes(path)?).map_err(parse_error(path))?,
         other => {
             return Err(Error::Parse {
                 path: path.to_owned(),
                 message: format!(
-                    "unknown surface format '.{other}' (expected .obj, .gltf, .glb, .stl or .off)"
+                    "unknown surface format '.{other}' (expected .obj, .gltf, .glb, .stl, .off, \
+                     .ply or .msh)"
                 ),
             });
         }
@@ -101,31 +122,70 @@ pub fn read_surface(path: &Path) -> Result<Surface> {
     Ok(surface)
 }
 
-/// Writes `mesh` in the format given by the extension of `path`:
-/// `.vtu`, `.msh` (Gmsh 4.1), `.mesh` (Medit), `.obj` or `.ply`.
-pub fn write_mesh<const N: usize>(path: &Path, mesh: &Mesh<N>) -> Result<()> {
+/// Mesh formats [`read_mesh`] knows, for messages.
+const MESH_INPUTS: &str = ".vtu, .vtk, .msh, .mesh, or .node with its .ele";
+
+/// Reads a triangle or tetrahedral mesh: `.vtu`, legacy `.vtk`, Gmsh `.msh` (2.2 or 4.1,
+/// ASCII or binary), Medit `.mesh`, or TetGen / Triangle `.node` with the `.ele` beside it
+/// (either name may be given).
+pub fn read_mesh(path: &Path) -> Result<AnyMesh> {
     let ext = extension(path);
-    let writer: fn(&mut dyn Write, &Mesh<N>) -> std::io::Result<()> = match ext.as_str() {
-        "vtu" => vtu::write,
-        "msh" => msh::write,
-        "mesh" => medit::write,
-        "obj" => obj::write,
-        "ply" => ply::write,
+    let data = match ext.as_str() {
+        "vtu" => vtu::read(&read_bytes(path)?),
+        "vtk" => vtk::read(&read_bytes(path)?),
+        "msh" => msh::read(&read_bytes(path)?),
+        "mesh" => medit::read(&read_bytes(path)?),
+        "node" | "ele" => {
+            let nodes = path.with_extension("node");
+            let elements = path.with_extension("ele");
+            let points = node::read_nodes(&read_bytes(&nodes)?).map_err(parse_error(&nodes))?;
+            let data = node::read_elements(&read_bytes(&elements)?, points)
+                .map_err(parse_error(&elements))?;
+            Ok(data)
+        }
         other => {
-            return Err(Error::Options(format!(
-                "{}: unknown output format '.{other}' (expected .vtu, .msh, .mesh, .obj or .ply)",
-                path.display()
-            )));
+            return Err(Error::Parse {
+                path: path.to_owned(),
+                message: format!("unknown mesh format '.{other}' (expected {MESH_INPUTS})"),
+            });
         }
     };
-    write_atomic(path, |w| writer(w, mesh))
+    data.and_then(MeshData::into_mesh)
+        .map_err(parse_error(path))
+}
+
+/// The output formats, for messages.
+pub const MESH_OUTPUTS: &str = ".vtu, .vtk, .msh (Gmsh 4.1), .mesh (Medit), .inp (Abaqus), \
+                                .obj or .ply";
+
+/// Writes `mesh` in the format given by the extension of `path` (see [`MESH_OUTPUTS`]);
+/// `binary` selects the binary form of `.msh` and `.vtk`.
+pub fn write_mesh_as<const N: usize>(path: &Path, mesh: &Mesh<N>, binary: bool) -> Result<()> {
+    match extension(path).as_str() {
+        "vtu" => write_atomic(path, |w| vtu::write(w, mesh)),
+        "vtk" => write_atomic(path, |w| vtk::write(w, mesh, binary)),
+        "msh" => write_atomic(path, |w| msh::write(w, mesh, binary)),
+        "mesh" => write_atomic(path, |w| medit::write(w, mesh)),
+        "inp" => write_atomic(path, |w| inp::write(w, mesh)),
+        "obj" => write_atomic(path, |w| obj::write(w, mesh)),
+        "ply" => write_atomic(path, |w| ply::write(w, mesh)),
+        other => Err(Error::Options(format!(
+            "{}: unknown output format '.{other}' (expected {MESH_OUTPUTS})",
+            path.display()
+        ))),
+    }
+}
+
+/// [`write_mesh_as`] in the ASCII form.
+pub fn write_mesh<const N: usize>(path: &Path, mesh: &Mesh<N>) -> Result<()> {
+    write_mesh_as(path, mesh, false)
 }
 
 /// True when [`write_mesh`] knows the extension of `path`.
 pub fn is_mesh_format(path: &Path) -> bool {
     matches!(
         extension(path).as_str(),
-        "vtu" | "msh" | "mesh" | "obj" | "ply"
+        "vtu" | "vtk" | "msh" | "mesh" | "inp" | "obj" | "ply"
     )
 }
 

@@ -379,6 +379,7 @@ l 1 2
             vertices: vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::ONE],
             elements: vec![[0, 1, 2], [1, 3, 2]],
             regions: vec![Region::Interior, Region::Exterior],
+            ..Default::default()
         };
         let mut out = Vec::new();
         write(&mut out, &mesh).unwrap();
@@ -406,6 +407,7 @@ l 1 2
             vertices: vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z, DVec3::ONE],
             elements: vec![[0, 1, 2, 3], [1, 2, 3, 4]],
             regions: vec![Region::Interior, Region::Exterior],
+            ..Default::default()
         };
         let mut out = Vec::new();
         write(&mut out, &mesh).unwrap();

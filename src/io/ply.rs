@@ -1,4 +1,5 @@
-//! ASCII PLY writer: a triangle surface with a `region` tag per face.
+//! PLY: an ASCII writer of a triangle surface with a `region` tag per face, and a reader of
+//! surfaces (ASCII or binary little/big endian, polygons split into fans) for `dcmesh tet`.
 //!
 //! Triangle meshes are written as they are (all vertices, every triangle). Tetrahedral meshes
 //! are written as the boundary of each region ([`boundary_faces`]): a face between the
@@ -7,7 +8,9 @@
 
 use std::io::{self, Write};
 
+use super::cells::Cursor;
 use super::medit::{Text, check_mesh};
+use crate::geometry::surface::Surface;
 use crate::mesh::{Mesh, Region, TetMesh};
 
 /// Writes `mesh` as ASCII PLY: `vertex` (double x y z) and `face` (`vertex_indices`,
@@ -176,6 +179,189 @@ fn boundary_faces_of<const N: usize>(
         .collect()
 }
 
+/// A PLY scalar type: its size in bytes and whether it is a float.
+fn scalar(name: &str) -> Option<(usize, bool)> {
+    Some(match name {
+        "char" | "uchar" | "int8" | "uint8" => (1, false),
+        "short" | "ushort" | "int16" | "uint16" => (2, false),
+        "int" | "uint" | "int32" | "uint32" => (4, false),
+        "float" | "float32" => (4, true),
+        "double" | "float64" => (8, true),
+        _ => return None,
+    })
+}
+
+/// One property of an element: its name, value type, and for lists the count type.
+struct Property {
+    name: String,
+    kind: &'static str,
+    list: Option<&'static str>,
+}
+
+fn kind_name(name: &str) -> Option<&'static str> {
+    const KINDS: [&str; 16] = [
+        "char", "uchar", "int8", "uint8", "short", "ushort", "int16", "uint16", "int", "uint",
+        "int32", "uint32", "float", "float32", "double", "float64",
+    ];
+    KINDS.iter().copied().find(|k| *k == name)
+}
+
+/// Reads one value of type `kind` as f64.
+fn value(c: &mut Cursor, kind: &str, format: Format) -> Result<f64, String> {
+    if format == Format::Ascii {
+        return c.parse("a number");
+    }
+    let (size, float) = scalar(kind).expect("known kind");
+    let bytes = c.take(size, "a binary value")?;
+    let mut b = [0u8; 8];
+    b[..size].copy_from_slice(bytes);
+    if format == Format::BigEndian {
+        b[..size].reverse();
+    }
+    let signed = !kind.starts_with('u');
+    Ok(match (size, float) {
+        (4, true) => f32::from_le_bytes(b[..4].try_into().unwrap()) as f64,
+        (8, true) => f64::from_le_bytes(b),
+        (1, _) if signed => b[0] as i8 as f64,
+        (1, _) => b[0] as f64,
+        (2, _) if signed => i16::from_le_bytes([b[0], b[1]]) as f64,
+        (2, _) => u16::from_le_bytes([b[0], b[1]]) as f64,
+        (4, _) if signed => i32::from_le_bytes(b[..4].try_into().unwrap()) as f64,
+        _ => u32::from_le_bytes(b[..4].try_into().unwrap()) as f64,
+    })
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Format {
+    Ascii,
+    LittleEndian,
+    BigEndian,
+}
+
+/// Reads a PLY surface: the `vertex` element's x, y, z and the `face` element's vertex
+/// index list; other elements and properties are skipped.
+pub fn read(bytes: &[u8]) -> Result<Surface, String> {
+    let mut c = Cursor::new(bytes);
+    if c.rest_of_line() != "ply" {
+        return Err("the file does not start with 'ply'".into());
+    }
+    let mut format = None;
+    let mut elements: Vec<(String, usize, Vec<Property>)> = Vec::new();
+    loop {
+        if c.at_end() {
+            return Err(c.error("the header has no end_header"));
+        }
+        let line = c.rest_of_line();
+        let words: Vec<&str> = line.split_whitespace().collect();
+        match words.as_slice() {
+            ["format", f, _] => {
+                format = Some(match *f {
+                    "ascii" => Format::Ascii,
+                    "binary_little_endian" => Format::LittleEndian,
+                    "binary_big_endian" => Format::BigEndian,
+                    other => return Err(c.error(format!("unknown format '{other}'"))),
+                })
+            }
+            ["element", name, count] => {
+                let count: usize = count
+                    .parse()
+                    .map_err(|_| c.error(format!("bad element count '{count}'")))?;
+                let count = c.bounded(count, "the element count", bytes.len())?;
+                elements.push((name.to_string(), count, Vec::new()));
+            }
+            ["property", "list", count, kind, name] => {
+                let (Some(count), Some(kind)) = (kind_name(count), kind_name(kind)) else {
+                    return Err(c.error(format!("unknown property type in '{line}'")));
+                };
+                let Some(element) = elements.last_mut() else {
+                    return Err(c.error("a property before any element"));
+                };
+                element.2.push(Property {
+                    name: name.to_string(),
+                    kind,
+                    list: Some(count),
+                });
+            }
+            ["property", kind, name] => {
+                let Some(kind) = kind_name(kind) else {
+                    return Err(c.error(format!("unknown property type '{kind}'")));
+                };
+                let Some(element) = elements.last_mut() else {
+                    return Err(c.error("a property before any element"));
+                };
+                element.2.push(Property {
+                    name: name.to_string(),
+                    kind,
+                    list: None,
+                });
+            }
+            ["end_header"] => break,
+            ["comment", ..] | ["obj_info", ..] | [] => {}
+            _ => return Err(c.error(format!("unexpected header line '{line}'"))),
+        }
+    }
+    let format = format.ok_or_else(|| "the header has no format line".to_string())?;
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    let mut polygon: Vec<u32> = Vec::new();
+    for (name, count, properties) in &elements {
+        for _ in 0..*count {
+            let mut p = glam::DVec3::ZERO;
+            for property in properties {
+                if let Some(count_kind) = property.list {
+                    let n = value(&mut c, count_kind, format)? as usize;
+                    let n = c.bounded(n, "a list length", bytes.len())?;
+                    polygon.clear();
+                    for _ in 0..n {
+                        let v = value(&mut c, property.kind, format)?;
+                        if !(v >= 0.0 && v < u32::MAX as f64) {
+                            return Err(c.error(format!("vertex index {v} is out of range")));
+                        }
+                        polygon.push(v as u32);
+                    }
+                    let is_faces = name == "face"
+                        && (property.name == "vertex_indices" || property.name == "vertex_index");
+                    if is_faces {
+                        if n < 3 {
+                            return Err(c.error(format!("a face with {n} vertices")));
+                        }
+                        for k in 1..n - 1 {
+                            triangles.push([polygon[0], polygon[k], polygon[k + 1]]);
+                        }
+                    }
+                } else {
+                    let v = value(&mut c, property.kind, format)?;
+                    if name == "vertex" {
+                        match property.name.as_str() {
+                            "x" => p.x = v,
+                            "y" => p.y = v,
+                            "z" => p.z = v,
+                            _ => {}
+                        }
+                    }
+                }
+            }
+            if name == "vertex" {
+                vertices.push(p);
+            }
+        }
+    }
+    if let Some(bad) = triangles
+        .iter()
+        .flatten()
+        .find(|&&v| v as usize >= vertices.len())
+    {
+        return Err(format!(
+            "a face refers to vertex {bad} but there are {} vertices",
+            vertices.len()
+        ));
+    }
+    if triangles.is_empty() {
+        return Err("the file has no faces".into());
+    }
+    Ok(Surface::new(vertices, triangles))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -260,5 +446,54 @@ mod tests {
         };
         assert_eq!(boundary_faces(&all, Region::Interior).len(), 6 * 36 * 2);
         assert!(boundary_faces(&all, Region::Exterior).is_empty());
+    }
+
+    #[test]
+    fn reads_its_own_output_and_binary() {
+        let mut out = Vec::new();
+        write(
+            &mut out,
+            &crate::io::medit::tests::two_tets().region(Region::Interior),
+        )
+        .unwrap();
+        let surface = read(&out).unwrap();
+        assert_eq!(surface.triangles.len(), 4);
+        assert_eq!(surface.vertices.len(), 4);
+        surface.validate().unwrap();
+
+        let mut b = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\n\
+                      property float x\nproperty float y\nproperty float z\n\
+                      element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+            .to_vec();
+        for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
+            b.extend(v.to_le_bytes());
+        }
+        b.push(3);
+        for i in [0i32, 1, 2] {
+            b.extend(i.to_le_bytes());
+        }
+        let surface = read(&b).unwrap();
+        assert_eq!(surface.triangles, [[0, 1, 2]]);
+        assert_eq!(surface.vertices[1], glam::DVec3::X);
+        for (text, expected) in [
+            ("off\n", "does not start"),
+            ("ply\nformat ascii 1.0\nelement vertex 1\n", "no end_header"),
+            (
+                "ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n3 0 1 2\n",
+                "refers to vertex 0",
+            ),
+            (
+                "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n",
+                "ends where",
+            ),
+            (
+                "ply\nformat ascii 1.0\nproperty float x\nend_header\n",
+                "before any element",
+            ),
+        ] {
+            let error = read(text.as_bytes()).unwrap_err();
+            assert!(error.contains(expected), "{expected}: {error}");
+        }
+        assert!(read(&b[..b.len() - 3]).unwrap_err().contains("ends inside"));
     }
 }

@@ -1,12 +1,18 @@
-//! VTK XML UnstructuredGrid (`.vtu`) writer, file version 1.0.
+//! VTK XML UnstructuredGrid (`.vtu`): a writer (file version 1.0) and a reader.
 //!
 //! Data arrays are inline `format="binary"`: little-endian values prefixed by a UInt64 byte
 //! count, base64-encoded together as one stream. Points are Float64 × 3, connectivity and
-//! offsets Int64, cell types UInt8 (5 triangle, 10 tetrahedron); the cell data array
-//! `region` (Int32) holds the region tag of every cell (1 interior, 2 exterior).
+//! offsets Int64, cell types UInt8 (5 triangle, 10 tetrahedron). The boundary facets follow
+//! the elements as a block of cells of their own type (3 line, 5 triangle). The cell array
+//! `region` (Int32) holds the cell tag of every element (0 on facets), `boundary` the
+//! boundary tag of every facet (0 on elements).
+//!
+//! The reader takes inline `ascii` or uncompressed `binary` arrays (UInt32 or UInt64
+//! headers); compressed and appended data are refused with a message saying so.
 
 use std::io::{self, Write};
 
+use super::cells::{MeshData, finite_point_at, from_vtk_cells};
 use super::medit::check_mesh;
 use crate::mesh::Mesh;
 
@@ -14,6 +20,8 @@ use crate::mesh::Mesh;
 const VTK_TRIANGLE: u8 = 5;
 /// VTK cell type of a 4-node tetrahedron.
 const VTK_TETRA: u8 = 10;
+/// VTK cell type of a 2-node line.
+const VTK_LINE: u8 = 3;
 
 /// Buffer size at which the output is handed to the writer.
 const FLUSH_AT: usize = 1 << 16;
@@ -21,9 +29,15 @@ const FLUSH_AT: usize = 1 << 16;
 /// Writes `mesh` as a VTK XML UnstructuredGrid: triangles for N = 3, tetrahedra for N = 4.
 pub fn write<const N: usize>(w: &mut dyn Write, mesh: &Mesh<N>) -> io::Result<()> {
     check_mesh(mesh)?;
-    let cell_type = if N == 3 { VTK_TRIANGLE } else { VTK_TETRA };
+    let (cell_type, facet_type) = if N == 3 {
+        (VTK_TRIANGLE, VTK_LINE)
+    } else {
+        (VTK_TETRA, VTK_TRIANGLE)
+    };
     let points = mesh.vertices.len();
-    let cells = mesh.elements.len();
+    let elements = mesh.elements.len();
+    let facets = mesh.facet_count();
+    let cells = elements + facets;
     let mut out = Base64::new(w);
 
     out.text(&format!(
@@ -44,34 +58,240 @@ pub fn write<const N: usize>(w: &mut dyn Write, mesh: &Mesh<N>) -> io::Result<()
     out.close_array()?;
     out.text("</Points>\n<Cells>\n");
 
-    out.open_array("Int64", "connectivity", 1, cells * N * 8)?;
+    out.open_array(
+        "Int64",
+        "connectivity",
+        1,
+        (elements * N + facets * (N - 1)) * 8,
+    )?;
     for element in &mesh.elements {
         for &v in element {
+            out.bytes(&(v as i64).to_le_bytes())?;
+        }
+    }
+    for (facet, _) in mesh.facets() {
+        for &v in facet {
             out.bytes(&(v as i64).to_le_bytes())?;
         }
     }
     out.close_array()?;
 
     out.open_array("Int64", "offsets", 1, cells * 8)?;
-    for i in 1..=cells {
+    for i in 1..=elements {
         out.bytes(&((i * N) as i64).to_le_bytes())?;
+    }
+    for i in 1..=facets {
+        out.bytes(&((elements * N + i * (N - 1)) as i64).to_le_bytes())?;
     }
     out.close_array()?;
 
     out.open_array("UInt8", "types", 1, cells)?;
-    for _ in 0..cells {
-        out.bytes(&[cell_type])?;
+    for i in 0..cells {
+        out.bytes(&[if i < elements { cell_type } else { facet_type }])?;
     }
     out.close_array()?;
     out.text("</Cells>\n<CellData Scalars=\"region\">\n");
 
     out.open_array("Int32", "region", 1, cells * 4)?;
-    for region in &mesh.regions {
-        out.bytes(&(region.tag() as i32).to_le_bytes())?;
+    for tag in mesh.cell_tags().chain(std::iter::repeat_n(0, facets)) {
+        out.bytes(&(tag as i32).to_le_bytes())?;
+    }
+    out.close_array()?;
+    out.open_array("Int32", "boundary", 1, cells * 4)?;
+    let boundary = std::iter::repeat_n(0, elements).chain(mesh.facets().map(|(_, t)| t));
+    for tag in boundary {
+        out.bytes(&(tag as i32).to_le_bytes())?;
     }
     out.close_array()?;
     out.text("</CellData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
     out.finish()
+}
+
+/// Decodes standard base64, ignoring whitespace; `None` on any other character.
+fn decode_base64(text: &str) -> Option<Vec<u8>> {
+    let mut value = [255u8; 256];
+    for (i, &c) in ALPHABET.iter().enumerate() {
+        value[c as usize] = i as u8;
+    }
+    let mut out = Vec::with_capacity(text.len() / 4 * 3);
+    let (mut acc, mut bits) = (0u32, 0u32);
+    for &c in text.as_bytes() {
+        if c.is_ascii_whitespace() || c == b'=' {
+            continue;
+        }
+        let v = value[c as usize];
+        if v == 255 {
+            return None;
+        }
+        acc = acc << 6 | v as u32;
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+        }
+    }
+    Some(out)
+}
+
+/// Size of a VTK XML data type, whether it is a float, and whether it is signed.
+fn xml_type(name: &str) -> Option<(usize, bool, bool)> {
+    Some(match name {
+        "Int8" => (1, false, true),
+        "UInt8" => (1, false, false),
+        "Int16" => (2, false, true),
+        "UInt16" => (2, false, false),
+        "Int32" => (4, false, true),
+        "UInt32" => (4, false, false),
+        "Int64" => (8, false, true),
+        "UInt64" => (8, false, false),
+        "Float32" => (4, true, true),
+        "Float64" => (8, true, true),
+        _ => return None,
+    })
+}
+
+/// The values of one inline DataArray as f64.
+fn array_values(node: roxmltree::Node, header64: bool) -> Result<Vec<f64>, String> {
+    let name = node.attribute("Name").unwrap_or("?");
+    let kind = node.attribute("type").unwrap_or("");
+    let (size, float, signed) =
+        xml_type(kind).ok_or_else(|| format!("array '{name}' has unknown type '{kind}'"))?;
+    let text = node.text().unwrap_or("");
+    match node.attribute("format").unwrap_or("ascii") {
+        "ascii" => text
+            .split_whitespace()
+            .map(|t| {
+                t.parse::<f64>()
+                    .map_err(|_| format!("array '{name}': '{t}' is not a number"))
+            })
+            .collect(),
+        "binary" => {
+            let bytes =
+                decode_base64(text).ok_or_else(|| format!("array '{name}' is not base64"))?;
+            let header = if header64 { 8 } else { 4 };
+            if bytes.len() < header {
+                return Err(format!("array '{name}' has no size header"));
+            }
+            let mut n = [0u8; 8];
+            n[..header].copy_from_slice(&bytes[..header]);
+            let length = u64::from_le_bytes(n) as usize;
+            let data = &bytes[header..];
+            if length > data.len() || !length.is_multiple_of(size) {
+                return Err(format!(
+                    "array '{name}' says {length} bytes but holds {}",
+                    data.len()
+                ));
+            }
+            Ok(data[..length]
+                .chunks_exact(size)
+                .map(|b| {
+                    let mut v = [0u8; 8];
+                    v[..size].copy_from_slice(b);
+                    match (size, float, signed) {
+                        (4, true, _) => f32::from_le_bytes(b.try_into().unwrap()) as f64,
+                        (8, true, _) => f64::from_le_bytes(v),
+                        (_, _, true) => {
+                            // Sign-extend from `size` bytes.
+                            let shift = 64 - 8 * size as u32;
+                            ((i64::from_le_bytes(v) << shift) >> shift) as f64
+                        }
+                        _ => u64::from_le_bytes(v) as f64,
+                    }
+                })
+                .collect())
+        }
+        "appended" => Err(format!(
+            "array '{name}' is in an appended block, which is not supported (write inline \
+             ascii or binary data)"
+        )),
+        other => Err(format!("array '{name}' has unknown format '{other}'")),
+    }
+}
+
+/// Whole non-negative numbers from an array.
+fn whole(values: Vec<f64>, what: &str) -> Result<Vec<u64>, String> {
+    values
+        .into_iter()
+        .map(|v| {
+            if v >= 0.0 && v.fract() == 0.0 {
+                Ok(v as u64)
+            } else {
+                Err(format!("{what} has the value {v}, not an index"))
+            }
+        })
+        .collect()
+}
+
+/// The DataArray children of `node`.
+fn data_arrays<'a, 'i>(node: Option<roxmltree::Node<'a, 'i>>) -> Vec<roxmltree::Node<'a, 'i>> {
+    node.map(|n| {
+        n.children()
+            .filter(|c| c.has_tag_name("DataArray"))
+            .collect()
+    })
+    .unwrap_or_default()
+}
+
+/// Reads an UnstructuredGrid with one piece.
+pub fn read(bytes: &[u8]) -> Result<MeshData, String> {
+    let text = std::str::from_utf8(bytes).map_err(|_| "the file is not UTF-8 XML".to_string())?;
+    let doc = roxmltree::Document::parse(text).map_err(|e| format!("not valid XML: {e}"))?;
+    let root = doc.root_element();
+    if root.tag_name().name() != "VTKFile" || root.attribute("type") != Some("UnstructuredGrid") {
+        return Err("not a VTK UnstructuredGrid file".into());
+    }
+    if let Some(compressor) = root.attribute("compressor") {
+        return Err(format!(
+            "compressed data ({compressor}) is not supported (write it without compression)"
+        ));
+    }
+    if root.attribute("byte_order") == Some("BigEndian") {
+        return Err("big-endian data is not supported".into());
+    }
+    let header64 = root.attribute("header_type") == Some("UInt64");
+    let piece = root
+        .descendants()
+        .find(|n| n.has_tag_name("Piece"))
+        .ok_or("the file has no Piece")?;
+    let child = |name: &str| piece.children().find(|n| n.has_tag_name(name));
+    let points = data_arrays(child("Points"));
+    let points = points.first().ok_or("the piece has no Points array")?;
+    let coordinates = array_values(*points, header64)?;
+    let components: usize = points
+        .attribute("NumberOfComponents")
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(1);
+    if components != 3 || coordinates.len() % 3 != 0 {
+        return Err("the Points array does not have 3 components".into());
+    }
+    let points = coordinates
+        .chunks_exact(3)
+        .enumerate()
+        .map(|(i, p)| finite_point_at(glam::DVec3::new(p[0], p[1], p[2]), i))
+        .collect::<Result<Vec<_>, _>>()?;
+    let cells = data_arrays(child("Cells"));
+    let cell_array = |name: &str| -> Result<Vec<u64>, String> {
+        let node = cells
+            .iter()
+            .find(|n| n.attribute("Name") == Some(name))
+            .ok_or_else(|| format!("the Cells have no '{name}' array"))?;
+        whole(array_values(*node, header64)?, name)
+    };
+    let connectivity = cell_array("connectivity")?;
+    let offsets = cell_array("offsets")?;
+    let types: Vec<u8> = cell_array("types")?
+        .into_iter()
+        .map(|t| t.min(255) as u8)
+        .collect();
+    let mut arrays = Vec::new();
+    for node in data_arrays(child("CellData")) {
+        let components = node.attribute("NumberOfComponents").unwrap_or("1");
+        if components == "1" {
+            let name = node.attribute("Name").unwrap_or("").to_owned();
+            arrays.push((name, array_values(node, header64)?));
+        }
+    }
+    from_vtk_cells(points, &offsets, &connectivity, &types, &arrays)
 }
 
 const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -206,19 +426,7 @@ mod tests {
     }
 
     fn decode(text: &str) -> Vec<u8> {
-        let value = |c: u8| ALPHABET.iter().position(|&a| a == c).unwrap() as u32;
-        let bytes = text.trim().as_bytes();
-        assert_eq!(bytes.len() % 4, 0);
-        let mut out = Vec::new();
-        for quad in bytes.chunks(4) {
-            let pad = quad.iter().filter(|&&c| c == b'=').count();
-            let n = quad
-                .iter()
-                .map(|&c| if c == b'=' { 0 } else { value(c) })
-                .fold(0, |acc, v| acc << 6 | v);
-            out.extend_from_slice(&n.to_be_bytes()[1..4 - pad]);
-        }
-        out
+        decode_base64(text).unwrap()
     }
 
     /// The decoded data of the DataArray `name`, after checking its UInt64 size header.
@@ -327,5 +535,70 @@ mod tests {
         let empty = to_string(&Mesh::<3>::default());
         assert!(array(&empty, "Points").is_empty());
         assert!(array(&empty, "types").is_empty());
+    }
+
+    #[test]
+    fn facets_follow_the_elements_and_read_back() {
+        use crate::io::cells::AnyMesh;
+        use crate::mesh::BoundaryFacets;
+        let mut mesh = two_tets();
+        mesh.boundary = BoundaryFacets {
+            indices: vec![0, 1, 3, 0, 3, 2],
+            tags: vec![1, 2],
+            names: BoundaryFacets::names_for(1),
+        };
+        let text = to_string(&mesh);
+        assert!(text.contains("NumberOfCells=\"4\""));
+        assert_eq!(array(&text, "types"), [10, 10, 5, 5]);
+        assert_eq!(i64s(&array(&text, "offsets")), [4, 8, 11, 14]);
+        let boundary: Vec<i32> = array(&text, "boundary")
+            .chunks(4)
+            .map(|c| i32::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        assert_eq!(boundary, [0, 0, 1, 2]);
+        let AnyMesh::Tet(back) = read(text.as_bytes()).unwrap().into_mesh().unwrap() else {
+            panic!("expected tetrahedra")
+        };
+        assert_eq!(back.vertices, mesh.vertices);
+        assert_eq!(back.elements, mesh.elements);
+        assert_eq!(back.regions, mesh.regions);
+        assert_eq!(back.boundary.indices, mesh.boundary.indices);
+        assert_eq!(back.boundary.tags, mesh.boundary.tags);
+
+        let ascii = "<VTKFile type=\"UnstructuredGrid\"><UnstructuredGrid><Piece>\
+            <Points><DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">\
+            0 0 0 1 0 0 0 1 0</DataArray></Points><Cells>\
+            <DataArray type=\"Int32\" Name=\"connectivity\">0 1 2</DataArray>\
+            <DataArray type=\"Int32\" Name=\"offsets\">3</DataArray>\
+            <DataArray type=\"UInt8\" Name=\"types\">5</DataArray></Cells>\
+            </Piece></UnstructuredGrid></VTKFile>";
+        let AnyMesh::Tri(tri) = read(ascii.as_bytes()).unwrap().into_mesh().unwrap() else {
+            panic!("expected triangles")
+        };
+        assert_eq!(tri.elements, [[0, 1, 2]]);
+        for (text, expected) in [
+            ("<a", "not valid XML"),
+            ("<VTKFile type=\"PolyData\"/>", "not a VTK UnstructuredGrid"),
+            (
+                &ascii.replace(
+                    "<VTKFile ",
+                    "<VTKFile compressor=\"vtkZLibDataCompressor\" ",
+                ),
+                "compressed",
+            ),
+            (&ascii.replace(">0 1 2<", ">0 1 7<"), "refers to vertex 7"),
+            (&ascii.replace(">3<", ">x<"), "'x' is not a number"),
+            (
+                &ascii.replace("Name=\"types\"", "Name=\"kinds\""),
+                "no 'types'",
+            ),
+            (
+                &ascii.replace("format=\"ascii\"", "format=\"appended\""),
+                "appended",
+            ),
+        ] {
+            let error = read(text.as_bytes()).unwrap_err();
+            assert!(error.contains(expected), "{expected}: {error}");
+        }
     }
 }

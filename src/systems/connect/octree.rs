@@ -374,6 +374,7 @@ pub fn connect_octree(world: &mut World) {
         vertices,
         elements,
         regions,
+        ..Default::default()
     }));
 }
 

@@ -138,5 +138,6 @@ pub fn connect_quadtree(world: &mut World) {
         vertices,
         elements,
         regions,
+        ..Default::default()
     }));
 }

@@ -571,6 +571,7 @@ mod tests {
             vertices,
             elements: vec![[0, 1, 2, 3], [0, 1, 3, 4], [0, 1, 4, 2]],
             regions: vec![Region::Interior; 3],
+            ..Default::default()
         };
         let volume_before: f64 = volume(&mesh);
         let flips = flip_bad_tets(&mut mesh, &|_| true, 0.0, 4);

@@ -1034,6 +1034,7 @@ mod tests {
             ],
             elements: vec![[0, 1, 2], [0, 2, 3], [0, 4, 1]],
             regions: vec![Region::Interior, Region::Interior, Region::Exterior],
+            ..Default::default()
         }
     }
 
@@ -1079,6 +1080,7 @@ mod tests {
                 [r, b, bottom],
             ],
             regions: [[Region::Interior; 5].as_slice(), &[Region::Exterior; 3]].concat(),
+            ..Default::default()
         };
         let ring = vec![
             DVec2::new(-3.0, 0.0),
