@@ -15,14 +15,19 @@ fn main() -> dcmesh::Result<()> {
     })?;
     let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/data");
 
+    // Level 7 keeps the picture small enough for the README.
     let options = Options {
         region: RegionSelection::Both,
+        max_level: 7,
         ..Options::default()
     };
     let contours = dcmesh::io::read_contours(&data.join("flower.svg"))?;
     let flower = dcmesh::tri::mesh_contours(&contours, &options)?;
     let report = flower.report();
-    let label = format!("flower.svg: {} triangles", report.elements);
+    let label = format!(
+        "flower.svg, --max-level 7 --region both: {} triangles",
+        report.elements
+    );
     dcmesh::io::write_atomic(&dir.join("flower-mesh.svg"), |w| {
         dcmesh::picture::mesh_svg(w, &flower.mesh, &label)
     })?;

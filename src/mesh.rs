@@ -52,6 +52,14 @@ pub struct BoundaryFacets {
 }
 
 impl BoundaryFacets {
+    /// The tag of the root-box facets (the last name), if names are set.
+    pub fn box_tag(&self) -> Option<u32> {
+        self.names
+            .last()
+            .filter(|(_, name)| name == "box")
+            .map(|(tag, _)| *tag)
+    }
+
     /// Names for `components` interfaces and the box: `interface` alone for one component,
     /// else `interface_1`, `interface_2`, …, then `box`.
     pub fn names_for(components: usize) -> Vec<(u32, String)> {
@@ -191,7 +199,7 @@ impl<const N: usize> Mesh<N> {
     pub fn find_boundary(&mut self, root_box: (DVec3, DVec3), eps: f64, input: &dyn Boundary) {
         let (component_of, components) = input.primitive_components();
         let names = BoundaryFacets::names_for(components.max(1));
-        let box_tag = names.last().map_or(1, |(tag, _)| *tag);
+        let box_tag = components.max(1) as u32 + 1;
         let (lo, hi) = root_box;
         let on_box = |facet: &[u32]| {
             let points: Vec<DVec3> = facet.iter().map(|&v| self.vertices[v as usize]).collect();

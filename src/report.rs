@@ -6,9 +6,9 @@ use std::sync::Arc;
 use glam::DVec3;
 use serde::Serialize;
 
-use crate::check::{CheckOptions, MeshCheck, check, region_boundary};
+use crate::check::{CheckOptions, MeshCheck, check};
 use crate::geometry::Boundary;
-use crate::mesh::{Mesh, Region};
+use crate::mesh::Mesh;
 use crate::pipeline::StageTiming;
 use crate::systems::quality::QualityOutcome;
 
@@ -40,26 +40,13 @@ impl<const N: usize> MeshResult<N> {
         check(&self.mesh, &options, Some(&distance))
     }
 
-    /// The mesh faces that approximate the input: region-boundary faces not on the root box.
+    /// The mesh faces that approximate the input: the boundary facets not on the root box.
     pub fn interface_faces(&self) -> Vec<Vec<DVec3>> {
-        let region = if self.mesh.regions.contains(&Region::Interior) {
-            Region::Interior
-        } else {
-            Region::Exterior
-        };
-        let (lo, hi) = self.root_box;
-        let eps = (hi - lo).length() * 1e-9;
-        let on_box = |p: DVec3| {
-            (0..N - 1).any(|a| (p[a] - lo[a]).abs() <= eps || (p[a] - hi[a]).abs() <= eps)
-        };
-        region_boundary(&self.mesh, region)
-            .into_iter()
-            .map(|f| {
-                f.iter()
-                    .map(|&v| self.mesh.vertices[v as usize])
-                    .collect::<Vec<_>>()
-            })
-            .filter(|f: &Vec<DVec3>| !f.iter().all(|&p| on_box(p)))
+        let box_tag = self.mesh.boundary.box_tag();
+        self.mesh
+            .facets()
+            .filter(|&(_, tag)| Some(tag) != box_tag)
+            .map(|(f, _)| f.iter().map(|&v| self.mesh.vertices[v as usize]).collect())
             .collect()
     }
 

@@ -302,6 +302,18 @@ pub(crate) mod tests {
         }
     }
 
+    /// [`two_tets`] with two boundary facets: one on the interface, one on the box.
+    pub(crate) fn tagged_tets() -> TetMesh {
+        TetMesh {
+            boundary: crate::mesh::BoundaryFacets {
+                indices: vec![0, 1, 3, 0, 3, 2],
+                tags: vec![1, 2],
+                names: crate::mesh::BoundaryFacets::names_for(1),
+            },
+            ..two_tets()
+        }
+    }
+
     fn to_string<const N: usize>(mesh: &Mesh<N>) -> String {
         let mut bytes = Vec::new();
         write(&mut bytes, mesh).unwrap();
@@ -345,12 +357,7 @@ pub(crate) mod tests {
     #[test]
     fn reads_back_with_facets() {
         use crate::io::cells::AnyMesh;
-        let mut mesh = two_tets();
-        mesh.boundary = crate::mesh::BoundaryFacets {
-            indices: vec![0, 1, 3, 0, 3, 2],
-            tags: vec![1, 2],
-            names: crate::mesh::BoundaryFacets::names_for(1),
-        };
+        let mesh = tagged_tets();
         let text = to_string(&mesh);
         assert!(text.contains("\nTriangles\n2\n1 2 4 1\n1 4 3 2\n"));
         let AnyMesh::Tet(back) = read(text.as_bytes()).unwrap().into_mesh().unwrap() else {

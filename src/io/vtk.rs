@@ -296,8 +296,7 @@ pub fn read(bytes: &[u8]) -> Result<MeshData, String> {
 mod tests {
     use super::*;
     use crate::io::cells::AnyMesh;
-    use crate::io::medit::tests::{two_tets, two_triangles};
-    use crate::mesh::BoundaryFacets;
+    use crate::io::medit::tests::{tagged_tets, two_tets, two_triangles};
 
     fn to_bytes<const N: usize>(mesh: &Mesh<N>, binary: bool) -> Vec<u8> {
         let mut bytes = Vec::new();
@@ -307,12 +306,7 @@ mod tests {
 
     #[test]
     fn writes_and_reads_back() {
-        let mut mesh = two_tets();
-        mesh.boundary = BoundaryFacets {
-            indices: vec![0, 1, 3, 0, 3, 2],
-            tags: vec![1, 2],
-            names: BoundaryFacets::names_for(1),
-        };
+        let mesh = tagged_tets();
         let text = String::from_utf8(to_bytes(&mesh, false)).unwrap();
         assert!(text.contains("CELLS 4 18\n4 0 1 2 3\n4 0 2 1 4\n3 0 1 3\n3 0 3 2\n"));
         assert!(text.contains("CELL_TYPES 4\n10\n10\n5\n5\n"));

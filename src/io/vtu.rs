@@ -540,13 +540,7 @@ mod tests {
     #[test]
     fn facets_follow_the_elements_and_read_back() {
         use crate::io::cells::AnyMesh;
-        use crate::mesh::BoundaryFacets;
-        let mut mesh = two_tets();
-        mesh.boundary = BoundaryFacets {
-            indices: vec![0, 1, 3, 0, 3, 2],
-            tags: vec![1, 2],
-            names: BoundaryFacets::names_for(1),
-        };
+        let mesh = crate::io::medit::tests::tagged_tets();
         let text = to_string(&mesh);
         assert!(text.contains("NumberOfCells=\"4\""));
         assert_eq!(array(&text, "types"), [10, 10, 5, 5]);
