@@ -42,8 +42,9 @@ impl Region {
 /// components of the input, in input order; tag `K + 1` is the root box.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct BoundaryFacets {
-    /// `N - 1` vertex indices per facet, flat; oriented outward from the region of lower tag
-    /// (interior) at interfaces and outward from the mesh on the box.
+    /// `N - 1` vertex indices per facet, flat; oriented outward from the region of lowest tag
+    /// present beside it (the interior, when it is meshed), and outward from the mesh on the
+    /// box.
     pub indices: Vec<u32>,
     /// One tag per facet.
     pub tags: Vec<u32>,

@@ -322,3 +322,57 @@ fn checks_tetgen_files_and_rejects_bad_meshes() {
         assert!(!hist.exists());
     }
 }
+
+/// Reads `path` and, when it reads, checks the mesh.
+fn read_and_check(path: &Path) {
+    let options = dcmesh::check::CheckOptions::default();
+    match dcmesh::io::read_mesh(path) {
+        Ok(AnyMesh::Tri(m)) => drop(dcmesh::check::check(&m, &options, None)),
+        Ok(AnyMesh::Tet(m)) => drop(dcmesh::check::check(&m, &options, None)),
+        Err(_) => {}
+    }
+}
+
+#[test]
+fn cut_or_corrupted_mesh_files_are_errors_not_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("squares.poly");
+    std::fs::write(&input, TWO_SQUARES).unwrap();
+    for (ext, binary) in [
+        ("vtu", false),
+        ("vtk", false),
+        ("vtk", true),
+        ("msh", false),
+        ("msh", true),
+        ("mesh", false),
+    ] {
+        let output = dir.path().join(format!("good{binary}.{ext}"));
+        let mut args = vec![
+            "tri",
+            s(&input),
+            "-o",
+            s(&output),
+            "--max-level",
+            "4",
+            "--quiet",
+        ];
+        if binary {
+            args.push("--binary");
+        }
+        ok(&args);
+        let bytes = std::fs::read(&output).unwrap();
+        let broken = dir.path().join(format!("broken.{ext}"));
+        let step = (bytes.len() / 40).max(1);
+        for at in (0..bytes.len()).step_by(step) {
+            // Cut at `at`, then (same length) with the byte at `at` changed.
+            std::fs::write(&broken, &bytes[..at]).unwrap();
+            let cut = std::panic::catch_unwind(|| dcmesh::io::read_mesh(&broken));
+            assert!(cut.is_ok(), "{ext} cut at {at} panicked");
+            let mut flipped = bytes.clone();
+            flipped[at] = if flipped[at] == b'9' { b'x' } else { b'9' };
+            std::fs::write(&broken, &flipped).unwrap();
+            let read = std::panic::catch_unwind(|| read_and_check(&broken));
+            assert!(read.is_ok(), "{ext} with byte {at} changed panicked");
+        }
+    }
+}
