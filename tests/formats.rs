@@ -42,20 +42,23 @@ const TWO_SQUARES: &str = "# two squares\n8 2 0 0\n1 0 0\n2 1 0\n3 1 1\n4 0 1\n\
                            5 3 0\n6 4 0\n7 4 1\n8 3 1\n8 0\n1 1 2\n2 2 3\n3 3 4\n4 4 1\n\
                            5 5 6\n6 6 7\n7 7 8\n8 8 5\n0\n";
 
+/// The output formats `dcmesh check` reads, with `--binary` or not.
+const READABLE_OUTPUTS: [(&str, bool); 6] = [
+    ("vtu", false),
+    ("vtk", false),
+    ("vtk", true),
+    ("msh", false),
+    ("msh", true),
+    ("mesh", false),
+];
+
 #[test]
 fn check_reads_back_every_format_with_the_report_numbers() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("squares.poly");
     std::fs::write(&input, TWO_SQUARES).unwrap();
     let mut meshed_keys = None;
-    for (ext, binary) in [
-        ("vtu", false),
-        ("vtk", false),
-        ("vtk", true),
-        ("msh", false),
-        ("msh", true),
-        ("mesh", false),
-    ] {
+    for (ext, binary) in READABLE_OUTPUTS {
         let output = dir.path().join(format!("squares{binary}.{ext}"));
         let report = dir.path().join("meshed.json");
         let mut args = vec![
@@ -338,14 +341,7 @@ fn cut_or_corrupted_mesh_files_are_errors_not_panics() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("squares.poly");
     std::fs::write(&input, TWO_SQUARES).unwrap();
-    for (ext, binary) in [
-        ("vtu", false),
-        ("vtk", false),
-        ("vtk", true),
-        ("msh", false),
-        ("msh", true),
-        ("mesh", false),
-    ] {
+    for (ext, binary) in READABLE_OUTPUTS {
         let output = dir.path().join(format!("good{binary}.{ext}"));
         let mut args = vec![
             "tri",

@@ -302,6 +302,31 @@ pub(crate) mod tests {
         }
     }
 
+    /// The tetrahedra of `data`, which must hold a tetrahedral mesh.
+    pub(crate) fn tets_of(data: crate::io::MeshData) -> TetMesh {
+        match data.into_mesh().unwrap() {
+            crate::io::AnyMesh::Tet(mesh) => mesh,
+            crate::io::AnyMesh::Tri(_) => panic!("expected tetrahedra"),
+        }
+    }
+
+    /// The triangles of `data`, which must hold a triangle mesh.
+    pub(crate) fn tris_of(data: crate::io::MeshData) -> TriMesh {
+        match data.into_mesh().unwrap() {
+            crate::io::AnyMesh::Tri(mesh) => mesh,
+            crate::io::AnyMesh::Tet(_) => panic!("expected triangles"),
+        }
+    }
+
+    /// Asserts that `back` has the vertices, cells and facets of `mesh` (names aside).
+    pub(crate) fn assert_same_cells<const N: usize>(back: &Mesh<N>, mesh: &Mesh<N>) {
+        assert_eq!(back.vertices, mesh.vertices);
+        assert_eq!(back.elements, mesh.elements);
+        assert_eq!(back.regions, mesh.regions);
+        assert_eq!(back.boundary.indices, mesh.boundary.indices);
+        assert_eq!(back.boundary.tags, mesh.boundary.tags);
+    }
+
     /// [`two_tets`] with two boundary facets: one on the interface, one on the box.
     pub(crate) fn tagged_tets() -> TetMesh {
         TetMesh {
@@ -356,24 +381,11 @@ pub(crate) mod tests {
 
     #[test]
     fn reads_back_with_facets() {
-        use crate::io::cells::AnyMesh;
         let mesh = tagged_tets();
         let text = to_string(&mesh);
         assert!(text.contains("\nTriangles\n2\n1 2 4 1\n1 4 3 2\n"));
-        let AnyMesh::Tet(back) = read(text.as_bytes()).unwrap().into_mesh().unwrap() else {
-            panic!("expected tetrahedra")
-        };
-        assert_eq!(back.vertices, mesh.vertices);
-        assert_eq!(back.elements, mesh.elements);
-        assert_eq!(back.regions, mesh.regions);
-        assert_eq!(back.boundary.indices, mesh.boundary.indices);
-        let AnyMesh::Tri(back) = read(to_string(&two_triangles()).as_bytes())
-            .unwrap()
-            .into_mesh()
-            .unwrap()
-        else {
-            panic!("expected triangles")
-        };
+        assert_same_cells(&tets_of(read(text.as_bytes()).unwrap()), &mesh);
+        let back = tris_of(read(to_string(&two_triangles()).as_bytes()).unwrap());
         assert_eq!(back, two_triangles());
         for (text, expected) in [
             ("Vertices 1 0 0 0", "before Dimension"),

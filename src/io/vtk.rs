@@ -295,8 +295,9 @@ pub fn read(bytes: &[u8]) -> Result<MeshData, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::cells::AnyMesh;
-    use crate::io::medit::tests::{tagged_tets, two_tets, two_triangles};
+    use crate::io::medit::tests::{
+        assert_same_cells, tagged_tets, tets_of, tris_of, two_tets, two_triangles,
+    };
 
     fn to_bytes<const N: usize>(mesh: &Mesh<N>, binary: bool) -> Vec<u8> {
         let mut bytes = Vec::new();
@@ -313,23 +314,9 @@ mod tests {
         assert!(text.contains("SCALARS region int 1\nLOOKUP_TABLE default\n1\n2\n0\n0\n"));
         assert!(text.ends_with("SCALARS boundary int 1\nLOOKUP_TABLE default\n0\n0\n1\n2\n"));
         for binary in [false, true] {
-            let AnyMesh::Tet(back) = read(&to_bytes(&mesh, binary)).unwrap().into_mesh().unwrap()
-            else {
-                panic!("expected tetrahedra")
-            };
-            assert_eq!(back.vertices, mesh.vertices);
-            assert_eq!(back.elements, mesh.elements);
-            assert_eq!(back.regions, mesh.regions);
-            assert_eq!(back.boundary.indices, mesh.boundary.indices);
-            assert_eq!(back.boundary.tags, mesh.boundary.tags);
+            assert_same_cells(&tets_of(read(&to_bytes(&mesh, binary)).unwrap()), &mesh);
         }
-        let AnyMesh::Tri(back) = read(&to_bytes(&two_triangles(), true))
-            .unwrap()
-            .into_mesh()
-            .unwrap()
-        else {
-            panic!("expected triangles")
-        };
+        let back = tris_of(read(&to_bytes(&two_triangles(), true)).unwrap());
         assert_eq!(back, two_triangles());
     }
 
@@ -338,10 +325,10 @@ mod tests {
         let text = "# vtk DataFile Version 5.1\nx\nASCII\nDATASET UNSTRUCTURED_GRID\n\
                     POINTS 3 float\n0 0 0 1 0 0 0 1 0\nCELLS 2 3\nOFFSETS vtktypeint64\n0 3\n\
                     CONNECTIVITY vtktypeint64\n0 1 2\nCELL_TYPES 1\n5\n";
-        let AnyMesh::Tri(mesh) = read(text.as_bytes()).unwrap().into_mesh().unwrap() else {
-            panic!("expected triangles")
-        };
-        assert_eq!(mesh.elements, [[0, 1, 2]]);
+        assert_eq!(
+            tris_of(read(text.as_bytes()).unwrap()).elements,
+            [[0, 1, 2]]
+        );
         let good = String::from_utf8(to_bytes(&two_tets(), false)).unwrap();
         for (text, expected) in [
             ("hello", "does not start"),

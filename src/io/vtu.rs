@@ -539,8 +539,8 @@ mod tests {
 
     #[test]
     fn facets_follow_the_elements_and_read_back() {
-        use crate::io::cells::AnyMesh;
-        let mesh = crate::io::medit::tests::tagged_tets();
+        use crate::io::medit::tests::{assert_same_cells, tagged_tets, tets_of, tris_of};
+        let mesh = tagged_tets();
         let text = to_string(&mesh);
         assert!(text.contains("NumberOfCells=\"4\""));
         assert_eq!(array(&text, "types"), [10, 10, 5, 5]);
@@ -550,14 +550,7 @@ mod tests {
             .map(|c| i32::from_le_bytes(c.try_into().unwrap()))
             .collect();
         assert_eq!(boundary, [0, 0, 1, 2]);
-        let AnyMesh::Tet(back) = read(text.as_bytes()).unwrap().into_mesh().unwrap() else {
-            panic!("expected tetrahedra")
-        };
-        assert_eq!(back.vertices, mesh.vertices);
-        assert_eq!(back.elements, mesh.elements);
-        assert_eq!(back.regions, mesh.regions);
-        assert_eq!(back.boundary.indices, mesh.boundary.indices);
-        assert_eq!(back.boundary.tags, mesh.boundary.tags);
+        assert_same_cells(&tets_of(read(text.as_bytes()).unwrap()), &mesh);
 
         let ascii = "<VTKFile type=\"UnstructuredGrid\"><UnstructuredGrid><Piece>\
             <Points><DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">\
@@ -566,10 +559,10 @@ mod tests {
             <DataArray type=\"Int32\" Name=\"offsets\">3</DataArray>\
             <DataArray type=\"UInt8\" Name=\"types\">5</DataArray></Cells>\
             </Piece></UnstructuredGrid></VTKFile>";
-        let AnyMesh::Tri(tri) = read(ascii.as_bytes()).unwrap().into_mesh().unwrap() else {
-            panic!("expected triangles")
-        };
-        assert_eq!(tri.elements, [[0, 1, 2]]);
+        assert_eq!(
+            tris_of(read(ascii.as_bytes()).unwrap()).elements,
+            [[0, 1, 2]]
+        );
         for (text, expected) in [
             ("<a", "not valid XML"),
             ("<VTKFile type=\"PolyData\"/>", "not a VTK UnstructuredGrid"),
