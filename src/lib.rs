@@ -23,7 +23,7 @@ pub use error::{Error, Result};
 pub use geometry::contour::{Contour, Segment};
 pub use geometry::curve::Curve;
 pub use mesh::{BoundaryFacets, Mesh, Region, TetMesh, TriMesh};
-pub use options::{Options, RegionSelection};
+pub use options::{InsideTest, Options, RegionSelection};
 pub use pipeline::{Pipeline, Stage, StageTiming};
 pub use report::{MeshResult, Report};
 

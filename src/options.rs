@@ -41,6 +41,32 @@ impl std::str::FromStr for RegionSelection {
     }
 }
 
+/// How the 3D mesher tells inside from outside.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InsideTest {
+    /// The surface must be closed, manifold and not cut through itself; anything else is
+    /// refused (the default).
+    #[default]
+    Strict,
+    /// Inside where the generalized winding number exceeds 1/2: open, overlapping and
+    /// self-intersecting surfaces are meshed (overlapping shells as their union).
+    Winding,
+}
+
+impl std::str::FromStr for InsideTest {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "strict" => Ok(InsideTest::Strict),
+            "winding" => Ok(InsideTest::Winding),
+            other => Err(format!(
+                "unknown inside test '{other}' (expected strict or winding)"
+            )),
+        }
+    }
+}
+
 /// Options of a meshing run. `Options::default()` gives a sensible mesh for any input.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Options {
@@ -60,6 +86,8 @@ pub struct Options {
     /// Run the quality stage after connect (vertex moves that never invert an element and keep
     /// boundary vertices on the input).
     pub quality: bool,
+    /// 3D: how inside and outside are decided.
+    pub inside: InsideTest,
 }
 
 impl Default for Options {
@@ -72,6 +100,7 @@ impl Default for Options {
             threads: 0,
             extra_minimizers: true,
             quality: true,
+            inside: InsideTest::Strict,
         }
     }
 }

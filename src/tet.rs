@@ -7,7 +7,7 @@ use bevy_ecs::prelude::*;
 use crate::error::{Error, Result};
 use crate::geometry::solid::Solid;
 use crate::geometry::surface::Surface;
-use crate::options::Options;
+use crate::options::{InsideTest, Options};
 use crate::pipeline::{Pipeline, Stage};
 use crate::report::MeshResult;
 use crate::resources::{
@@ -50,10 +50,19 @@ pub fn solid_from_surface(surface: &Surface) -> Result<Solid> {
     Solid::new(surface).map_err(Error::Geometry)
 }
 
+/// The solid of `surface` with the inside test `inside`: [`solid_from_surface`], or
+/// [`Solid::by_winding`].
+pub fn solid_with(surface: &Surface, inside: InsideTest) -> Result<Solid> {
+    match inside {
+        InsideTest::Strict => solid_from_surface(surface),
+        InsideTest::Winding => Solid::by_winding(surface).map_err(Error::Geometry),
+    }
+}
+
 /// Meshes a closed surface.
 pub fn mesh_surface(surface: Surface, options: &Options) -> Result<MeshResult<4>> {
     options.validate()?;
-    let solid = solid_from_surface(&surface)?;
+    let solid = solid_with(&surface, options.inside)?;
     let mut pipeline = pipeline(solid, options)?;
     Ok(crate::mesher::run::<4>(&mut pipeline, options))
 }

@@ -415,8 +415,7 @@ fn rejects_a_binary_stl_with_a_wrong_triangle_count() {
 }
 
 /// Two closed spheres that overlap (input that intersects itself, as CAD exports often are):
-/// refused with a clear message and no output, quickly rather than by refining without end
-/// (the repair stops when it stops helping).
+/// refused before meshing with a clear message naming `--inside winding`, and no output.
 #[test]
 fn rejects_overlapping_spheres_without_output() {
     let both = shapes3d::union([
@@ -424,5 +423,8 @@ fn rejects_overlapping_spheres_without_output() {
         shapes::icosphere(3, DVec3::new(1.2, 0.0, 0.0), 1.0),
     ]);
     let message = rejects("overlap.obj", Some(shapes3d::to_obj(&both).as_bytes()));
-    assert!(message.contains("invariant check"), "{message}");
+    assert!(
+        message.contains("intersects itself") && message.contains("--inside winding"),
+        "{message}"
+    );
 }

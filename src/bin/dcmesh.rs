@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
-use dcmesh::{Error, MeshResult, Options, RegionSelection};
+use dcmesh::{Error, InsideTest, MeshResult, Options, RegionSelection};
 
 #[derive(Parser)]
 #[command(
@@ -91,6 +91,11 @@ struct Common {
     /// Do not insert extra minimizers.
     #[arg(long)]
     no_extra_minimizers: bool,
+    /// 3D: how inside is decided: strict (closed, manifold, not self-intersecting surfaces
+    /// only) or winding (generalized winding number above 1/2: open, overlapping and
+    /// self-intersecting surfaces too).
+    #[arg(long, default_value = "strict")]
+    inside: InsideTest,
 }
 
 impl Common {
@@ -114,6 +119,7 @@ impl Common {
         options.threads = self.threads;
         options.quality = !self.no_quality;
         options.extra_minimizers = !self.no_extra_minimizers;
+        options.inside = self.inside;
         options
     }
 }

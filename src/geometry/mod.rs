@@ -7,6 +7,7 @@ pub mod hausdorff;
 pub mod qef;
 pub mod solid;
 pub mod surface;
+pub mod winding;
 
 use glam::DVec3;
 

@@ -170,6 +170,14 @@ impl Surface {
     /// Zero-area triangles are not rejected here: [`Surface::cleaned`] removes them.
     /// The message suits [`crate::error::Error::Geometry`].
     pub fn validate(&self) -> Result<(), String> {
+        self.check_usable()?;
+        let n = self.vertices.len();
+        self.validate_edges(n)
+    }
+
+    /// The part of [`Surface::validate`] that any triangle soup must pass, closed or not:
+    /// not empty, finite vertices, indices in range, no triangle using a vertex twice.
+    pub fn check_usable(&self) -> Result<(), String> {
         if self.triangles.is_empty() {
             return Err("the surface is empty: it has no triangle".into());
         }
@@ -198,7 +206,11 @@ impl Surface {
                 ));
             }
         }
+        Ok(())
+    }
 
+    /// Closed, manifold, consistently oriented; `n` vertices, every index in range.
+    fn validate_edges(&self, n: usize) -> Result<(), String> {
         let edges = sorted_edges(&self.triangles);
         let mut open = (0usize, 0u64);
         let mut non_manifold = (0usize, 0u64, 0usize);
@@ -492,6 +504,13 @@ impl Surface {
     ///
     /// Triangles with out-of-range indices are left as they are.
     pub fn oriented(&self) -> Surface {
+        self.oriented_by(|_| false)
+    }
+
+    /// [`Surface::oriented`], where a component holding a triangle for which `crosses` is
+    /// true (it cuts through another component) neither counts as nested nor nests others:
+    /// overlapping shells all face outward, so that winding numbers add up to their union.
+    pub fn oriented_by(&self, crosses: impl Fn(u32) -> bool) -> Surface {
         let n_vertices = self.vertices.len();
         let valid = |t: &[u32; 3]| t.iter().all(|&v| (v as usize) < n_vertices);
         if !self.triangles.iter().all(valid) {
@@ -553,6 +572,12 @@ impl Surface {
                 tri
             }
         };
+        let mut free = vec![false; count as usize];
+        for t in 0..n {
+            if crosses(t as u32) {
+                free[component[t] as usize] = true;
+            }
+        }
         let mut depth = vec![0u32; count as usize];
         if count > 1 {
             let mut probe = vec![None; count as usize];
@@ -575,7 +600,9 @@ impl Surface {
                 depth[c] = row
                     .iter()
                     .enumerate()
-                    .filter(|&(o, w)| o != c && *w / (4.0 * std::f64::consts::PI) > 0.5)
+                    .filter(|&(o, w)| {
+                        o != c && !free[c] && !free[o] && *w / (4.0 * std::f64::consts::PI) > 0.5
+                    })
                     .count() as u32;
             }
         }
@@ -593,6 +620,48 @@ impl Surface {
             vertices: self.vertices.clone(),
             triangles,
         }
+    }
+
+    /// Pairs of triangles `(s, t)`, `s < t`, that cut through each other: an edge of one
+    /// crosses the inside of the other. Contact at shared vertices and edges, touching and
+    /// coplanar overlaps do not count. `index` must be built from this surface.
+    pub fn crossing_pairs(&self, index: &SurfaceIndex) -> Vec<(u32, u32)> {
+        let mut pairs: Vec<(u32, u32)> = (0..self.triangles.len() as u32)
+            .into_par_iter()
+            .map_init(Vec::new, |near, s| {
+                let Some(a) = index.triangle(s) else {
+                    return Vec::new();
+                };
+                index.triangles_in_box(a[0].min(a[1]).min(a[2]), a[0].max(a[1]).max(a[2]), near);
+                let ia = self.triangles[s as usize];
+                near.iter()
+                    .filter(|&&t| t > s)
+                    .filter_map(|&t| {
+                        let b = index.triangle(t)?;
+                        triangles_cross(ia, &a, self.triangles[t as usize], &b).then_some((s, t))
+                    })
+                    .collect()
+            })
+            .flatten_iter()
+            .collect();
+        pairs.sort_unstable();
+        pairs
+    }
+
+    /// The boundary of the triangles as a chain: the directed edges whose net count (runs
+    /// from `u` to `v` minus runs from `v` to `u`) is not zero, repeated by that count and
+    /// directed as the triangles run them. Empty for a closed, consistently oriented surface.
+    pub fn boundary_chain(&self) -> Vec<(u32, u32)> {
+        let edges = sorted_edges(&self.triangles);
+        let mut chain = Vec::new();
+        for range in edge_groups(&edges) {
+            let group = &edges[range];
+            let net: i64 = group.iter().map(|e| if e.2 { 1 } else { -1 }).sum();
+            let (u, v) = edge_vertices(group[0].0);
+            let edge = if net > 0 { (u, v) } else { (v, u) };
+            chain.extend(std::iter::repeat_n(edge, net.unsigned_abs() as usize));
+        }
+        chain
     }
 
     /// [`Surface::cleaned`], then [`Surface::oriented`], then [`Surface::validate`]:
@@ -1035,6 +1104,42 @@ fn orient3d(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
         z: v.z,
     };
     robust::orient3d(p(a), p(b), p(c), p(d))
+}
+
+/// True when segment `p`–`q` crosses triangle `t`: its ends strictly on opposite sides of
+/// the plane, the crossing in the closed triangle (an edge through an edge counts, as in
+/// mirror-symmetric input), by exact predicates.
+fn pierces(p: DVec3, q: DVec3, t: &[DVec3; 3]) -> bool {
+    let dp = orient3d(t[0], t[1], t[2], p);
+    let dq = orient3d(t[0], t[1], t[2], q);
+    if !((dp > 0.0 && dq < 0.0) || (dp < 0.0 && dq > 0.0)) {
+        return false;
+    }
+    let s = [
+        orient3d(p, q, t[0], t[1]),
+        orient3d(p, q, t[1], t[2]),
+        orient3d(p, q, t[2], t[0]),
+    ];
+    s.iter().all(|&x| x >= 0.0) || s.iter().all(|&x| x <= 0.0)
+}
+
+/// True when triangles `a` and `b` (vertex indices `ia`, `ib`) cut through each other.
+/// Neighbours sharing an edge never do; sharing a vertex, only their opposite edges can.
+pub(crate) fn triangles_cross(ia: [u32; 3], a: &[DVec3; 3], ib: [u32; 3], b: &[DVec3; 3]) -> bool {
+    let shared: Vec<usize> = (0..3).filter(|&k| ib.contains(&ia[k])).collect();
+    let edges_pierce = |x: &[DVec3; 3], skip: Option<usize>, y: &[DVec3; 3]| {
+        (0..3)
+            .filter(|&k| skip.is_none_or(|v| k != v && (k + 1) % 3 != v))
+            .any(|k| pierces(x[k], x[(k + 1) % 3], y))
+    };
+    match shared[..] {
+        [] => edges_pierce(a, None, b) || edges_pierce(b, None, a),
+        [ka] => {
+            let kb = ib.iter().position(|&v| v == ia[ka]).unwrap_or(0);
+            edges_pierce(a, Some(ka), b) || edges_pierce(b, Some(kb), a)
+        }
+        _ => false,
+    }
 }
 
 /// Separating-axis test of a triangle against the box `center ± half` (touching counts).
