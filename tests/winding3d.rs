@@ -179,6 +179,8 @@ fn strict_refuses_them_and_names_the_flag() {
             "{name}: {message}"
         );
     }
+    let poked = strict_refusal(poked_sphere());
+    assert!(poked.contains("intersects itself"), "{poked}");
 }
 
 #[test]

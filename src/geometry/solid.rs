@@ -70,7 +70,7 @@ impl Solid {
         let oriented = cleaned.oriented_by(|t| crossed[t as usize]);
         let field = WindingField::new(&oriented);
         if field.is_closed() && pairs.is_empty() && oriented.validate().is_ok() {
-            let index = SurfaceIndex::new(&oriented);
+            let index = field.index().clone();
             return Ok(Solid::from_boundary(oriented, index, Some(field)));
         }
         let boundary = field.boundary(&oriented, &pairs);

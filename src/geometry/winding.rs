@@ -11,12 +11,20 @@ use rayon::prelude::*;
 
 use super::surface::{Surface, SurfaceIndex, triangles_cross};
 
-/// Cap fans with at most this many triangles are summed exactly, larger ones hierarchically.
-const EXACT_FAN: usize = 4096;
+/// Cap fans with at most this many triangles are summed exactly, larger ones hierarchically
+/// with [`FAN_BETA`].
+const EXACT_FAN: usize = 256;
 
-/// How often a triangle cut by another is halved to find the part of it that bounds the
-/// union: its pieces are 1/32 of it across, so the crease is placed within that.
-const PIECE_DEPTH: u32 = 5;
+/// Far-field distance factor for large fans: an error well below the default's 0.02.
+const FAN_BETA: f64 = 4.0;
+
+/// How often at most a triangle cut by another is halved to find the part of it that bounds
+/// the union (pieces 1/256 of it across).
+const PIECE_DEPTH: u32 = 8;
+
+/// Pieces this small (relative to the bounding-box diagonal, a tenth of a level-6 cell) are
+/// not halved further: the crease where shells cross is placed within that.
+const PIECE_SIZE: f64 = 1e-3;
 
 /// Most rings of a hole's cap (its triangles are then about as wide as the rim's edges).
 const MAX_RINGS: usize = 32;
@@ -95,10 +103,15 @@ impl WindingField {
                 fan.triangles.push([c, ring[i], ring[(i + 1) % ring.len()]]);
             }
         }
+        let fan_exact = fan.triangles.len() <= EXACT_FAN;
+        let mut fan = SurfaceIndex::new(&fan);
+        if !fan_exact {
+            fan.set_beta(FAN_BETA);
+        }
         WindingField {
             input,
-            fan_exact: fan.triangles.len() <= EXACT_FAN,
-            fan: SurfaceIndex::new(&fan),
+            fan_exact,
+            fan,
             chain,
             loops,
         }
@@ -170,24 +183,31 @@ impl WindingField {
     }
 
     /// True when the triangle lies where the winding number jumps across 1/2: below it in
-    /// front (the normal side), above it behind. `delta` is the probing distance.
+    /// front (the normal side), above it behind. The number is one more behind a triangle
+    /// than in front, so the front alone tells. `delta` is the probing distance.
     fn bounds_region(&self, t: &[DVec3; 3], delta: f64) -> bool {
         let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
         if n == DVec3::ZERO {
             return false;
         }
-        let c = (t[0] + t[1] + t[2]) / 3.0;
-        self.value(c + n * delta) < 0.5 && self.value(c - n * delta) > 0.5
+        let front = self.value((t[0] + t[1] + t[2]) / 3.0 + n * delta);
+        front > -0.5 && front < 0.5
+    }
+
+    /// The index of the input the field was made from.
+    pub fn index(&self) -> &SurfaceIndex {
+        &self.input
     }
 
     /// The parts of `t` that bound the region, as pieces: `t` is halved while one of
-    /// `others` cuts through it, at most [`PIECE_DEPTH`] times.
+    /// `others` cuts through it, down to [`PIECE_SIZE`] times `diagonal`, at most
+    /// [`PIECE_DEPTH`] times.
     fn bounding_pieces(
         &self,
         t: [DVec3; 3],
         others: &[[DVec3; 3]],
         depth: u32,
-        delta: f64,
+        (delta, diagonal): (f64, f64),
         out: &mut Vec<[DVec3; 3]>,
     ) {
         let cutting: Vec<[DVec3; 3]> = others
@@ -195,7 +215,11 @@ impl WindingField {
             .filter(|o| triangles_cross([0, 1, 2], &t, [3, 4, 5], o))
             .copied()
             .collect();
-        if cutting.is_empty() || depth == PIECE_DEPTH {
+        let size = (t[1] - t[0])
+            .length()
+            .max((t[2] - t[1]).length())
+            .max((t[0] - t[2]).length());
+        if cutting.is_empty() || depth == PIECE_DEPTH || size <= PIECE_SIZE * diagonal {
             if self.bounds_region(&t, delta) {
                 out.push(t);
             }
@@ -212,7 +236,7 @@ impl WindingField {
             [m[2], m[1], t[2]],
             [m[0], m[1], m[2]],
         ] {
-            self.bounding_pieces(piece, &cutting, depth + 1, delta, out);
+            self.bounding_pieces(piece, &cutting, depth + 1, (delta, diagonal), out);
         }
     }
 
@@ -273,26 +297,57 @@ impl WindingField {
     /// the triangles that cut through each other ([`Surface::crossing_pairs`]).
     pub fn boundary(&self, surface: &Surface, pairs: &[(u32, u32)]) -> Surface {
         let (lo, hi) = surface.bounding_box();
-        let delta = 1e-7 * (hi - lo).length();
+        let diagonal = (hi - lo).length();
+        let delta = 1e-7 * diagonal;
         let corners = |t: u32| surface.triangles[t as usize].map(|v| surface.vertices[v as usize]);
         let mut cutting: Vec<Vec<u32>> = vec![Vec::new(); surface.triangles.len()];
         for &(s, t) in pairs {
             cutting[s as usize].push(t);
             cutting[t as usize].push(s);
         }
+        // Without boundary loops the number is an integer, the same in front of a patch of
+        // triangles that none cuts: one probe per patch.
+        let patches = self.is_closed().then(|| {
+            let uncut: Vec<u32> = (0..surface.triangles.len() as u32)
+                .filter(|&t| cutting[t as usize].is_empty())
+                .collect();
+            let sub = Surface::new(
+                surface.vertices.clone(),
+                uncut
+                    .iter()
+                    .map(|&t| surface.triangles[t as usize])
+                    .collect(),
+            );
+            let (labels, count) = sub.components();
+            let mut first = vec![u32::MAX; count];
+            let mut patch = vec![u32::MAX; surface.triangles.len()];
+            for (&t, &label) in uncut.iter().zip(&labels) {
+                if first[label as usize] == u32::MAX {
+                    first[label as usize] = t;
+                }
+                patch[t as usize] = label;
+            }
+            let verdict: Vec<bool> = first
+                .par_iter()
+                .map(|&t| self.bounds_region(&corners(t), delta))
+                .collect();
+            (patch, verdict)
+        });
         let kept: Vec<Result<[u32; 3], Vec<[DVec3; 3]>>> = (0..surface.triangles.len() as u32)
             .into_par_iter()
             .filter_map(|t| {
                 let c = corners(t);
                 if cutting[t as usize].is_empty() {
-                    return self
-                        .bounds_region(&c, delta)
-                        .then_some(Ok(surface.triangles[t as usize]));
+                    let bounds = match &patches {
+                        Some((patch, verdict)) => verdict[patch[t as usize] as usize],
+                        None => self.bounds_region(&c, delta),
+                    };
+                    return bounds.then_some(Ok(surface.triangles[t as usize]));
                 }
                 let others: Vec<[DVec3; 3]> =
                     cutting[t as usize].iter().map(|&o| corners(o)).collect();
                 let mut pieces = Vec::new();
-                self.bounding_pieces(c, &others, 0, delta, &mut pieces);
+                self.bounding_pieces(c, &others, 0, (delta, diagonal), &mut pieces);
                 Some(Err(pieces))
             })
             .collect();
