@@ -4,6 +4,7 @@
 
 pub mod check;
 pub mod components;
+pub mod enumerate2d;
 pub mod error;
 pub mod geometry;
 pub mod io;
