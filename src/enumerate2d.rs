@@ -58,6 +58,9 @@ impl Configuration {
     }
 }
 
+/// A configuration before turning: name, level field, focus, how many distinct quarter turns.
+type Shape = (&'static str, fn(DVec2) -> i8, DVec2, u8);
+
 /// Every configuration in every orientation: a uniform block; 2:1 changes across a side
 /// (fine half), around a corner (one fine quadrant, three fine quadrants, a checkerboard of
 /// quadrants touching only at a corner), a single fine cell among coarse ones and a single
@@ -65,7 +68,7 @@ impl Configuration {
 /// (a cell with a coarser neighbour on one side and finer ones on the other), straight and
 /// around a corner.
 pub fn configurations() -> Vec<Configuration> {
-    let shapes: [(&'static str, fn(DVec2) -> i8, DVec2, u8); 10] = [
+    let shapes: [Shape; 10] = [
         ("uniform", |_| 0, DVec2::ZERO, 1),
         ("side", |q| i8::from(q.x < 0.0), DVec2::ZERO, 4),
         (
@@ -289,7 +292,7 @@ pub fn run_cut_with(
     config: &Configuration,
     cut: Cut,
     options: &Options,
-    mut explain: Option<&mut String>,
+    explain: Option<&mut String>,
 ) -> CutOutcome {
     let normal = DVec2::from_angle(cut.normal_deg.to_radians());
     let centre = DVec2::splat(ROOT / 2.0);
@@ -380,7 +383,7 @@ pub fn run_cut_with(
             None => rules.push((rule, worst)),
         }
     }
-    if let Some(out) = explain.as_deref_mut() {
+    if let Some(out) = explain {
         let grid = world.resource::<crate::systems::adjust::GridTable>();
         for (rule, badness, element) in &worst_elements {
             out.push_str(&format!("{}: margin {badness:.2}°\n", rule.name()));
@@ -453,7 +456,7 @@ impl Table {
         );
         for (config, rule, w) in &self.rows {
             out += &format!(
-                "| {config} | {} | {} | {:.2}° | ({:.2}, {:+.4}) | {:.2}° | ({:.2}, {:+.4}) |\n",
+                "| {config} | {} | {} | {:.2}° | ({:.4}, {:+.4}) | {:.2}° | ({:.4}, {:+.4}) |\n",
                 rule.name(),
                 w.triangles,
                 w.min_deg,
@@ -480,7 +483,8 @@ pub fn sweep(configs: &[Configuration], normals: usize, offsets: usize) -> Table
                 (0..offsets).map(move |j| Cut {
                     // Irrational-ish starts keep the lines off exact grid symmetries.
                     normal_deg: (i as f64 + 0.37) * 360.0 / normals as f64,
-                    offset: -1.0 + 2.0 * (j as f64 + 0.5) / offsets as f64,
+                    // Off the dyadic fractions, where adjust's thresholds tie exactly.
+                    offset: -1.0 + 2.0 * (j as f64 + 0.5) / offsets as f64 + 0.0123,
                 })
             })
             .collect();

@@ -1,0 +1,143 @@
+//! Issue 8, 2D: the construction alone (`--no-quality --region both`) on smooth analytic
+//! curves, at tolerances that end the refinement before `--max-level` does, and the quality
+//! stage never making the construction's worst angles worse.
+//!
+//! Every mesh is checked for invariants 1-4 (`MeshResult::check`). A run that needed a repair
+//! round (a rerun after refinement) fails: on smooth input the construction must not need one.
+
+use dcmesh::check::MeshCheck;
+use dcmesh::{Contour, MeshResult, Options, RegionSelection, Stage, mesher, shapes, tri};
+use glam::DVec2;
+
+/// The paper's range widened by its own measured 1.27° (issue 8).
+const MIN_DEG: f64 = 18.2;
+const MAX_DEG: f64 = 142.33;
+
+/// Deep enough that the tolerance, not the level, ends the refinement.
+const MAX_LEVEL: u8 = 18;
+
+/// The analytic inputs: circles, an ellipse, a flower with a hole, an S band, two circles 2%
+/// apart.
+fn inputs() -> Vec<(&'static str, Vec<Contour>)> {
+    vec![
+        ("circle", vec![shapes::circle(DVec2::ZERO, 1.0)]),
+        ("ellipse", vec![shapes::ellipse(2.0, 1.0)]),
+        (
+            "flower with a hole",
+            vec![
+                shapes::flower(0.3, 5.0),
+                shapes::circle(DVec2::new(0.1, 0.05), 0.4),
+            ],
+        ),
+        ("S band", vec![shapes::s_band(0.3)]),
+        ("two circles 2% apart", shapes::two_circles(0.02)),
+    ]
+}
+
+/// Meshes once with the default pipeline and the mesher's repair loop; returns the result, its
+/// check and the number of pipeline runs.
+fn mesh(contours: &[Contour], options: &Options) -> (MeshResult<3>, MeshCheck, usize) {
+    let curve = tri::curve_from_contours(contours, options).expect("valid input");
+    let mut pipeline = tri::pipeline(curve, options).expect("valid options");
+    let result = mesher::run::<3>(&mut pipeline, options);
+    let runs = pipeline.timings().len() / Stage::ALL.len();
+    let check = result.check();
+    (result, check, runs)
+}
+
+fn construction(tolerance: f64) -> Options {
+    Options {
+        region: RegionSelection::Both,
+        quality: false,
+        max_level: MAX_LEVEL,
+        tolerance,
+        ..Options::default()
+    }
+}
+
+/// Meshes every input at the given tolerances, construction only, and returns what missed:
+/// invalid meshes, repair rounds, angles outside the range, a range that got worse as the
+/// tolerance tightened. Prints every measurement.
+fn construction_misses(tolerances: &[f64]) -> Vec<String> {
+    let mut misses = Vec::new();
+    for (name, contours) in inputs() {
+        let mut previous: Option<(f64, f64, f64)> = None;
+        for &tolerance in tolerances {
+            let (result, check, runs) = mesh(&contours, &construction(tolerance));
+            let (lo, hi) = (check.angles.min_deg, check.angles.max_deg);
+            println!(
+                "{name} at {tolerance:e}: {} triangles, [{lo:.2}°, {hi:.2}°], {runs} run(s), valid {}",
+                result.mesh.len(),
+                check.is_valid()
+            );
+            let case = format!("{name} at tolerance {tolerance:e}");
+            if !check.is_valid() {
+                misses.push(format!("{case}: invalid: {:?}", check.problems()));
+            }
+            if runs != 1 {
+                misses.push(format!("{case}: needed {} repair round(s)", runs - 1));
+            }
+            if lo <= MIN_DEG || hi >= MAX_DEG {
+                misses.push(format!(
+                    "{case}: angles [{lo:.2}°, {hi:.2}°] outside ({MIN_DEG}°, {MAX_DEG}°)"
+                ));
+            }
+            if let Some((t, plo, phi)) = previous
+                && (lo < plo - 1e-9 || hi > phi + 1e-9)
+            {
+                misses.push(format!(
+                    "{case}: [{lo:.2}°, {hi:.2}°] is worse than [{plo:.2}°, {phi:.2}°] at {t:e}"
+                ));
+            }
+            previous = Some((tolerance, lo, hi));
+        }
+    }
+    misses
+}
+
+/// Tolerances 1e-3 and 1e-4 (a few seconds).
+#[test]
+fn construction_stays_in_range_down_to_1e_4() {
+    let misses = construction_misses(&[1e-3, 1e-4]);
+    assert!(misses.is_empty(), "{}", misses.join("\n"));
+}
+
+/// Down to 1e-5 (about a minute of meshing).
+#[test]
+#[ignore]
+fn construction_stays_in_range_down_to_1e_5() {
+    let misses = construction_misses(&[1e-3, 1e-4, 1e-5]);
+    assert!(misses.is_empty(), "{}", misses.join("\n"));
+}
+
+/// With the quality stage (the default) the final range is never worse than the
+/// construction's, at either end: the stage is polish.
+#[test]
+fn quality_stage_never_worsens_the_construction() {
+    for (name, contours) in inputs() {
+        for tolerance in [1e-3, 1e-4] {
+            let options = Options {
+                quality: true,
+                ..construction(tolerance)
+            };
+            let (result, check, _) = mesh(&contours, &options);
+            check.assert_valid();
+            let q = result.quality.expect("the quality stage ran");
+            println!(
+                "{name} at {tolerance:e}: [{:.2}°, {:.2}°] -> [{:.2}°, {:.2}°]",
+                q.min_before, q.max_before, q.min_after, q.max_after
+            );
+            assert!(
+                q.min_after >= q.min_before && q.max_after <= q.max_before,
+                "{name} at {tolerance:e}: the quality stage widened [{:.2}°, {:.2}°] to [{:.2}°, {:.2}°]",
+                q.min_before,
+                q.max_before,
+                q.min_after,
+                q.max_after
+            );
+            // The report's ranges are the mesh's own.
+            assert!((check.angles.min_deg - q.min_after).abs() < 1e-6);
+            assert!((check.angles.max_deg - q.max_after).abs() < 1e-6);
+        }
+    }
+}
