@@ -124,13 +124,31 @@ fn collect_grid_points(world: &mut World) -> (Vec<NewPoint>, Vec<u32>) {
             }
         });
     corners.par_sort_unstable_by_key(|c| c.0);
-    // (corner, primitive) of the boundary cells only.
+    // (corner, primitive) of the boundary cells only. In 2D also the midpoints of their
+    // sides: a finer neighbour's corner there (a hanging node) must see the curve through the
+    // coarse cell, or it stays unmoved next to the curve (measured: 0.04 cells from a line,
+    // a 4.6° triangle).
     let mut touching: Vec<(GridKey, u32)> = cells
         .par_iter()
         .filter(|(_, piece)| !piece.primitives.is_empty())
         .flat_map_iter(|(cell, piece)| {
+            let [x, y, _] = cell.key.origin;
+            let h = cell.key.size() / 2;
+            let mids = (domain.dim == 2 && h > 0)
+                .then(|| {
+                    [
+                        (x + h, y),
+                        (x + 2 * h, y + h),
+                        (x + h, y + 2 * h),
+                        (x, y + h),
+                    ]
+                })
+                .into_iter()
+                .flatten()
+                .map(|(a, b)| GridKey::new([a, b, 0]));
             cell.key
                 .corners(domain.dim)
+                .chain(mids)
                 .flat_map(move |k| piece.primitives.iter().map(move |&p| (k, p)))
         })
         .collect();

@@ -22,7 +22,7 @@ use crate::resources::{CurveInput, MeshOutput, VertexCount};
 
 use crate::systems::adjust::GridTable;
 use crate::systems::minimize::CellClass;
-use crate::systems::minimize::quadtree::QuadCells;
+use crate::systems::minimize::quadtree::{QuadCells, on_vertex};
 
 fn region_of(sign: Sign) -> Region {
     match sign {
@@ -65,11 +65,11 @@ pub fn connect_quadtree(world: &mut World) {
                     .get::<CellMinimizers>()
                     .expect("the minimize stage ran");
                 let mask = entity.get::<ExtraSides>().map_or(0, |s| s.0);
-                (
-                    vertex_of(minimizers.primary),
-                    minimizers.extra.map(vertex_of),
-                    mask,
-                )
+                let (m, m_id) = vertex_of(minimizers.primary);
+                // A minimizer on a snapped point of the polygon is that grid point.
+                let samples = c.samples(grid);
+                let primary = on_vertex(&samples, m).map_or((m, m_id), |s| (m, s.vertex));
+                (primary, minimizers.extra.map(vertex_of), mask)
             })
             .collect();
         cells
@@ -129,6 +129,8 @@ pub fn connect_quadtree(world: &mut World) {
                     };
                     out.push(([a.vertex, b.vertex, apex_id], edge_region(k, apex)));
                 }
+                // The two triangles at a minimizer on a polygon vertex have no area.
+                out.retain(|(t, _)| t[0] != t[1] && t[1] != t[2] && t[2] != t[0]);
                 out
             })
             .collect()

@@ -300,6 +300,10 @@ pub fn extra_minimizers_quadtree(world: &mut World) {
                     return None;
                 }
                 let samples = c.samples(grid);
+                // A minimizer on a snapped point has no fan over the edges at it to share.
+                if crate::systems::minimize::quadtree::on_vertex(&samples, m).is_some() {
+                    return None;
+                }
                 let n = samples.len();
                 let fan_positive = (0..n).all(|k| {
                     let (a, b) = (&samples[k], &samples[(k + 1) % n]);

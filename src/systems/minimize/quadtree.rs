@@ -57,9 +57,26 @@ pub fn polygon_samples(grid: &GridView, key: CellKey) -> SmallVec<[GridSample; 8
 
 /// True when `m` sees every edge of the polygon from inside: the fan from `m` has only
 /// positive triangles.
+/// A minimizer on a polygon vertex (a snapped point, [`on_vertex`]) has no triangles over the
+/// two edges at it.
 pub fn in_kernel(samples: &[GridSample], m: DVec3) -> bool {
     let n = samples.len();
-    (0..n).all(|k| orient2(samples[k].position, samples[(k + 1) % n].position, m) > 0.0)
+    (0..n).all(|k| {
+        let (a, b) = (samples[k].position, samples[(k + 1) % n].position);
+        a == m || b == m || orient2(a, b, m) > 0.0
+    })
+}
+
+/// The polygon vertex at `m`, if the minimizer sits on one: a snapped point taken as the
+/// minimizer. Connect then uses that grid point itself and drops the two triangles at it.
+pub fn on_vertex(samples: &[GridSample], m: DVec3) -> Option<&GridSample> {
+    samples.iter().find(|s| s.position == m)
+}
+
+/// True when `p` lies in the closed square of side `size` around `center`: a minimizer stays
+/// in its cell (a point beyond it was measured to coincide with the neighbour's minimizer).
+pub fn in_cell(center: DVec3, size: f64, p: DVec3) -> bool {
+    (p - center).abs().max_element() <= size * (0.5 + 1e-9)
 }
 
 /// True when the polygon edge from `a` to `b` has its ends on opposite sides (neither snapped).
@@ -89,7 +106,10 @@ pub fn in_fan_kernel(samples: &[GridSample], m: DVec3) -> bool {
     let n = samples.len();
     (0..n).all(|k| {
         let (a, b) = (&samples[k], &samples[(k + 1) % n]);
-        is_sign_change(a, b) || orient2(a.position, b.position, m) > 0.0
+        is_sign_change(a, b)
+            || a.position == m
+            || b.position == m
+            || orient2(a.position, b.position, m) > 0.0
     })
 }
 
@@ -279,7 +299,8 @@ fn boundary_minimizer(
     let Some(first) = project(center) else {
         return (center, Sight::Blind);
     };
-    if in_kernel(samples, first) {
+    let in_cell = |p: DVec3| in_cell(center, size, p);
+    if in_kernel(samples, first) && in_cell(first) {
         return (first, Sight::Strict);
     }
     // Fallback of Fig. 3d: the midpoint of where the curve crosses the cell's edges.
@@ -300,15 +321,22 @@ fn boundary_minimizer(
         let mid = crossings.iter().copied().sum::<DVec3>() / crossings.len() as f64;
         if let Some(m) = project(mid)
             && in_kernel(samples, m)
+            && in_cell(m)
         {
             return (m, Sight::Strict);
         }
     }
     // Last resort: the curve point in the kernel nearest the centre; failing that, in the
-    // kernel of the coned edges.
-    for (test, sight) in [
-        (in_kernel as fn(&[GridSample], DVec3) -> bool, Sight::Strict),
-        (in_fan_kernel, Sight::Fan),
+    // kernel of the coned edges; in the cell if possible.
+    for (test, sight, box_only) in [
+        (
+            in_kernel as fn(&[GridSample], DVec3) -> bool,
+            Sight::Strict,
+            true,
+        ),
+        (in_fan_kernel, Sight::Fan, true),
+        (in_kernel, Sight::Strict, false),
+        (in_fan_kernel, Sight::Fan, false),
     ] {
         let mut best: Option<(f64, DVec3)> = None;
         for &s in segments {
@@ -316,7 +344,10 @@ fn boundary_minimizer(
             for i in 0..=32 {
                 let p = (a + (b - a) * (i as f64 / 32.0)).extend(0.0);
                 let d = (p - center).length();
-                if d < size && best.is_none_or(|(bd, _)| d < bd) && test(samples, p) {
+                if (if box_only { in_cell(p) } else { d < size })
+                    && best.is_none_or(|(bd, _)| d < bd)
+                    && test(samples, p)
+                {
                     best = Some((d, p));
                 }
             }
@@ -390,7 +421,13 @@ fn crossing(curve: &Curve, segments: &[u32], a: DVec3, b: DVec3) -> Option<DVec3
 }
 
 /// Fig. 6: balance the angles under which the ends of sign-change edges see the minimizer.
-fn balance_along_curve(curve: &Curve, segments: &[u32], samples: &[GridSample], m: DVec3) -> DVec3 {
+fn balance_along_curve(
+    curve: &Curve,
+    segments: &[u32],
+    samples: &[GridSample],
+    m: DVec3,
+    in_cell: impl Fn(DVec3) -> bool,
+) -> DVec3 {
     let Some(hit) = curve.closest_among(m.truncate(), segments) else {
         return m;
     };
@@ -426,13 +463,26 @@ fn balance_along_curve(curve: &Curve, segments: &[u32], samples: &[GridSample], 
     // |AD| / |C'D| = |BE| / |C'E| with C' between D and E.
     let target = d + (e - d) * (ad / (ad + be));
     match curve.closest_among(target.truncate(), segments) {
-        Some(h) if in_kernel(samples, h.point.extend(0.0)) => h.point.extend(0.0),
+        Some(h) if in_kernel(samples, h.point.extend(0.0)) && in_cell(h.point.extend(0.0)) => {
+            h.point.extend(0.0)
+        }
         _ => m,
     }
 }
 
 /// How many times boundary minimizers are re-chosen against their neighbours' choices.
 const SLIDE_SWEEPS: usize = 2;
+
+/// Colours of the slide passes: no two cells that touch (sides or corners, 2:1 levels) share
+/// one.
+const SLIDE_COLOURS: usize = 8;
+
+/// The slide colour of a cell: parity of its column, its row and its level.
+fn slide_colour(key: CellKey) -> usize {
+    let size = key.size();
+    let [x, y, _] = key.origin;
+    ((x / size) & 1) as usize | (((y / size) & 1) as usize) << 1 | ((key.level & 1) as usize) << 2
+}
 
 /// Calls `visit` with the curve points of the cell that may serve as its minimizer: points
 /// spread along the curve pieces inside the cell (the caller tests which the cell sees).
@@ -466,7 +516,7 @@ fn for_minimizer_triangles(
             {
                 return;
             }
-        } else if !visit(a.position, b.position, m) {
+        } else if a.position != m && b.position != m && !visit(a.position, b.position, m) {
             return;
         }
     }
@@ -513,6 +563,8 @@ fn leximin_better(a: &[f64], b: &[f64]) -> bool {
 }
 
 /// The candidate (the current point first) whose triangles are best in leximin order.
+/// Candidates are curve points in the cell and the cell's snapped points ([`on_vertex`]).
+#[allow(clippy::too_many_arguments)]
 fn slide(
     curve: &Curve,
     segments: &[u32],
@@ -520,8 +572,14 @@ fn slide(
     m: DVec3,
     across_edges: &[Option<DVec3>],
     sees: fn(&[GridSample], DVec3) -> bool,
+    center: DVec3,
+    size: f64,
 ) -> DVec3 {
     let mut best = (minimizer_scores(samples, m, across_edges), m);
+    if !in_cell(center, size, m) && on_vertex(samples, m).is_none() {
+        // A start outside the cell (a fallback) loses against any candidate in it.
+        best.0 = SmallVec::from_slice(&[-1000.0]);
+    }
     // A candidate whose worst triangle is clearly below the best's worst loses at once.
     // (The margin covers the error of the polynomial scores against the exact test.)
     let floor_of = |scores: &[f64]| {
@@ -530,7 +588,7 @@ fn slide(
             .map_or(f64::NEG_INFINITY, |w| w - SCORE_MARGIN)
     };
     let mut floor = ScoreFloor::new(floor_of(&best.0));
-    let consider = |c: DVec3| {
+    let mut consider = |c: DVec3| {
         let mut passes = true;
         for_minimizer_triangles(samples, c, across_edges, |a, b, c| {
             passes = floor.passes(a, b, c);
@@ -545,7 +603,14 @@ fn slide(
             best = (scores, c);
         }
     };
-    for_slide_candidates(curve, segments, consider);
+    for_slide_candidates(curve, segments, |c| {
+        if in_cell(center, size, c) {
+            consider(c);
+        }
+    });
+    for s in samples.iter().filter(|s| s.sign.is_zero()) {
+        consider(s.position);
+    }
     best.1
 }
 
@@ -606,7 +671,9 @@ pub fn minimize_quadtree(world: &mut World) {
                     &samples,
                 );
                 let m = if sight == Sight::Strict {
-                    balance_along_curve(&curve, &c.primitives, &samples, m)
+                    balance_along_curve(&curve, &c.primitives, &samples, m, |p| {
+                        in_cell(center, domain.cell_size(c.key), p)
+                    })
                 } else {
                     m
                 };
@@ -622,9 +689,14 @@ pub fn minimize_quadtree(world: &mut World) {
         // Then slide each boundary minimizer along the curve to the candidate whose triangles
         // have the best angles, given the neighbours' current choices. A cell whose inputs (its
         // point and its neighbours') did not change in the last sweep keeps its choice.
-        let mut changed = vec![true; cells.len()];
-        for _ in 0..SLIDE_SWEEPS {
+        // Cells move one colour at a time (Gauss-Seidel): two cells that share a triangle never
+        // move at once, so none moves against a neighbour's stale choice (measured: both ends
+        // of a sign-change edge jumping to snapped points made a 14° triangle).
+        let mut dirty = vec![true; cells.len()];
+        for pass in 0..SLIDE_SWEEPS * SLIDE_COLOURS {
+            let colour = pass % SLIDE_COLOURS;
             let current = &chosen;
+            let dirty_now = &dirty;
             let next: Vec<DVec3> = cells
                 .par_iter()
                 .enumerate()
@@ -635,7 +707,7 @@ pub fn minimize_quadtree(world: &mut World) {
                         return m;
                     }
                     let n = c.len as usize;
-                    if !changed[i] && (0..n).all(|k| c.across(k).is_none_or(|j| !changed[j])) {
+                    if slide_colour(c.key) != colour || !dirty_now[i] {
                         return m;
                     }
                     let samples = c.samples(grid);
@@ -652,10 +724,28 @@ pub fn minimize_quadtree(world: &mut World) {
                         Sight::Fan => in_fan_kernel,
                         Sight::Blind => sees_anything,
                     };
-                    slide(&curve, &c.primitives, &samples, m, &across, sees)
+                    slide(
+                        &curve,
+                        &c.primitives,
+                        &samples,
+                        m,
+                        &across,
+                        sees,
+                        domain.cell_center(c.key),
+                        domain.cell_size(c.key),
+                    )
                 })
                 .collect();
-            changed = next.iter().zip(&chosen).map(|(a, b)| a != b).collect();
+            let moved: Vec<bool> = next.iter().zip(&chosen).map(|(a, b)| a != b).collect();
+            for (i, c) in cells.iter().enumerate() {
+                if slide_colour(c.key) == colour {
+                    dirty[i] = false;
+                }
+                let n = c.len as usize;
+                if moved[i] || (0..n).any(|k| c.across(k).is_some_and(|j| moved[j])) {
+                    dirty[i] = true;
+                }
+            }
             chosen = next;
         }
         // A cell that could only see its coned edges is kept when its other triangles came
