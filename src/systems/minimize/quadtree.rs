@@ -563,7 +563,8 @@ fn leximin_better(a: &[f64], b: &[f64]) -> bool {
 }
 
 /// The candidate (the current point first) whose triangles are best in leximin order.
-/// Candidates are curve points in the cell and the cell's snapped points ([`on_vertex`]).
+/// Candidates are curve points in the cell and, next to an edge on the curve, the cell's
+/// snapped points ([`on_vertex`]).
 #[allow(clippy::too_many_arguments)]
 fn slide(
     curve: &Curve,
@@ -608,8 +609,14 @@ fn slide(
             consider(c);
         }
     });
-    for s in samples.iter().filter(|s| s.sign.is_zero()) {
-        consider(s.position);
+    // A snapped point is a candidate only where an edge has both ends snapped: any curve
+    // point is then in line with that edge (a flat triangle on a straight cut, 0.2° slivers
+    // on curves). Elsewhere it was measured to widen the range (up to 164° at 1e-4).
+    let n = samples.len();
+    if (0..n).any(|k| samples[k].sign.is_zero() && samples[(k + 1) % n].sign.is_zero()) {
+        for s in samples.iter().filter(|s| s.sign.is_zero()) {
+            consider(s.position);
+        }
     }
     best.1
 }
@@ -690,8 +697,9 @@ pub fn minimize_quadtree(world: &mut World) {
         // have the best angles, given the neighbours' current choices. A cell whose inputs (its
         // point and its neighbours') did not change in the last sweep keeps its choice.
         // Cells move one colour at a time (Gauss-Seidel): two cells that share a triangle never
-        // move at once, so none moves against a neighbour's stale choice (measured: both ends
-        // of a sign-change edge jumping to snapped points made a 14° triangle).
+        // move at once against each other's stale choice. Measured against simultaneous moves,
+        // construction only: two circles 2% apart at 1e-4 12.87° -> 15.58°, S band at 1e-3
+        // 18.23° -> 15.99°, the rest unchanged.
         let mut dirty = vec![true; cells.len()];
         for pass in 0..SLIDE_SWEEPS * SLIDE_COLOURS {
             let colour = pass % SLIDE_COLOURS;
