@@ -3,7 +3,7 @@
 //! the table of worst triangles per configuration and rule and writes it into
 //! `docs/guarantee-2d.md` (between the table markers) when `--write` is given.
 //!
-//! `enumerate2d [normals] [offsets] [--write]` (defaults 360 x 48).
+//! `enumerate2d [normals] [offsets] [--write]` (defaults 72 x 12, the table in the docs).
 
 use dcmesh::enumerate2d::{configurations, sweep};
 
@@ -14,8 +14,8 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let write = args.iter().any(|a| a == "--write");
     let numbers: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
-    let normals = numbers.first().copied().unwrap_or(360);
-    let offsets = numbers.get(1).copied().unwrap_or(48);
+    let normals = numbers.first().copied().unwrap_or(72);
+    let offsets = numbers.get(1).copied().unwrap_or(12);
     if let Ok(what) = std::env::var("EXPLAIN") {
         // EXPLAIN="configuration index,normal,offset": describe that one cut's worst triangles.
         let v: Vec<f64> = what.split(',').map(|x| x.parse().unwrap()).collect();

@@ -471,10 +471,30 @@ impl Table {
     }
 }
 
+/// Runs the cuts on plain threads with large stacks, one pipeline at a time per thread
+/// (rayon workers nesting the pipelines' own pools overflowed their stacks on long sweeps).
+fn run_cuts(config: &Configuration, cuts: &[Cut], options: &Options) -> Vec<(Cut, CutOutcome)> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut outcomes: Vec<Option<(Cut, CutOutcome)>> = vec![None; cuts.len()];
+    std::thread::scope(|scope| {
+        let chunk = cuts.len().div_ceil(threads).max(1);
+        for (slots, part) in outcomes.chunks_mut(chunk).zip(cuts.chunks(chunk)) {
+            std::thread::Builder::new()
+                .stack_size(64 << 20)
+                .spawn_scoped(scope, move || {
+                    for (slot, &cut) in slots.iter_mut().zip(part) {
+                        *slot = Some((cut, run_cut(config, cut, options)));
+                    }
+                })
+                .expect("a sweep thread starts");
+        }
+    });
+    outcomes.into_iter().flatten().collect()
+}
+
 /// Sweeps `normals` directions over the full turn and `offsets` line positions across
 /// [-1, 1] coarse cells around each configuration's focus, in parallel over cuts.
 pub fn sweep(configs: &[Configuration], normals: usize, offsets: usize) -> Table {
-    use rayon::prelude::*;
     let options = construction_options();
     let mut table = Table::default();
     for config in configs {
@@ -488,10 +508,7 @@ pub fn sweep(configs: &[Configuration], normals: usize, offsets: usize) -> Table
                 })
             })
             .collect();
-        let outcomes: Vec<(Cut, CutOutcome)> = cuts
-            .par_iter()
-            .map(|&cut| (cut, run_cut(config, cut, &options)))
-            .collect();
+        let outcomes = run_cuts(config, &cuts, &options);
         let mut worst: Vec<(Rule, Worst)> = Vec::new();
         for (cut, outcome) in outcomes {
             table.cuts += 1;

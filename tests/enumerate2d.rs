@@ -42,7 +42,7 @@ fn quick_sweep_is_valid() {
     );
 }
 
-/// The bound of issue 8. Known to fail: the construction reaches about 8.8° / 155.6° on
+/// The bound of issue 8. Known to fail: the construction reaches about 1.8° / 158.3° on
 /// straight cuts (`docs/guarantee-2d.md` names the configurations and cuts), so it is not
 /// run in CI.
 #[test]
