@@ -21,7 +21,7 @@ fn map_options(threads: usize) -> Options {
         region: RegionSelection::Both,
         max_level: 13,
         threads,
-        ..Options::default()
+        ..Options::tri()
     }
 }
 
@@ -34,7 +34,7 @@ fn flower_options(threads: usize) -> Options {
         min_level: 7,
         tolerance: 1e-5,
         threads,
-        ..Options::default()
+        ..Options::tri()
     }
 }
 

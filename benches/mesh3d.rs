@@ -20,7 +20,7 @@ fn options(level: u8, threads: usize) -> Options {
         region: RegionSelection::Both,
         max_level: level,
         threads,
-        ..Options::default_3d()
+        ..Options::tet()
     }
 }
 

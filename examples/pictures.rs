@@ -19,7 +19,7 @@ fn main() -> dcmesh::Result<()> {
     let options = Options {
         region: RegionSelection::Both,
         max_level: 7,
-        ..Options::default()
+        ..Options::tri()
     };
     let contours = dcmesh::io::read_contours(&data.join("flower.svg"))?;
     let flower = dcmesh::tri::mesh_contours(&contours, &options)?;
@@ -40,7 +40,7 @@ fn main() -> dcmesh::Result<()> {
         dcmesh::picture::histogram_svg(w, &report.histogram, report.target_deg, &label)
     })?;
 
-    let options = Options::default_3d();
+    let options = Options::tet();
     let torus =
         dcmesh::tet::mesh_surface(dcmesh::io::read_surface(&data.join("torus.obj"))?, &options)?;
     let report = torus.report();

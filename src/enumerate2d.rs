@@ -247,7 +247,7 @@ pub fn construction_options() -> Options {
         region: RegionSelection::Both,
         quality: false,
         threads: 1,
-        ..Options::default()
+        ..Options::tri()
     }
 }
 

@@ -21,18 +21,27 @@ pub enum Error {
     /// Geometry handed in through the library API is unusable.
     #[error("invalid geometry: {0}")]
     Geometry(String),
+    /// The mesher's output broke an invariant (DESIGN.md §3); the problems say which.
+    /// The `_unchecked` meshing calls return such a mesh instead.
+    #[error("the mesh failed its invariant check: {}", .0.join("; "))]
+    InvalidMesh(Vec<String>),
     /// An option is out of range or two options contradict each other.
     #[error("invalid option: {0}")]
     Options(String),
 }
 
 impl Error {
-    /// Attaches a path to a [`Error::Geometry`] error found while checking a file's content.
+    /// Attaches a path to a [`Error::Geometry`] or [`Error::InvalidMesh`] error found while
+    /// meshing a file's content.
     pub fn in_file(self, path: impl Into<PathBuf>) -> Error {
         match self {
             Error::Geometry(message) => Error::InvalidInput {
                 path: path.into(),
                 message,
+            },
+            invalid @ Error::InvalidMesh(_) => Error::InvalidInput {
+                path: path.into(),
+                message: invalid.to_string(),
             },
             other => other,
         }

@@ -20,9 +20,11 @@ pub mod systems;
 pub mod tet;
 pub mod tri;
 
+pub use bevy_ecs;
 pub use error::{Error, Result};
 pub use geometry::contour::{Contour, Segment};
 pub use geometry::curve::Curve;
+pub use glam;
 pub use mesh::{BoundaryFacets, Mesh, Region, TetMesh, TriMesh};
 pub use options::{InsideTest, Options, RegionSelection};
 pub use pipeline::{Pipeline, Stage, StageTiming};

@@ -93,6 +93,10 @@ pub struct Mesh<const N: usize> {
     pub boundary: BoundaryFacets,
 }
 
+const _: () =
+    assert!(size_of::<DVec3>() == 3 * size_of::<f64>() && align_of::<DVec3>() == align_of::<f64>());
+const _: () = assert!(size_of::<Region>() == 1);
+
 /// A planar triangle mesh.
 pub type TriMesh = Mesh<3>;
 /// A tetrahedral mesh.
@@ -110,6 +114,29 @@ impl<const N: usize> Mesh<N> {
     /// True when the mesh has no element.
     pub fn is_empty(&self) -> bool {
         self.elements.is_empty()
+    }
+
+    /// Vertex coordinates as one flat slice, `x, y, z` per vertex, borrowed without a copy:
+    /// what numpy or a GPU buffer takes.
+    pub fn coords(&self) -> &[f64] {
+        // SAFETY: `DVec3` is `#[repr(C)]` with three `f64` fields and no padding (asserted
+        // below), so `n` vertices are `3n` initialized `f64`s.
+        unsafe {
+            std::slice::from_raw_parts(self.vertices.as_ptr().cast(), 3 * self.vertices.len())
+        }
+    }
+
+    /// Element vertex indices as one flat slice, `N` per element, borrowed without a copy.
+    pub fn indices(&self) -> &[u32] {
+        self.elements.as_flattened()
+    }
+
+    /// The side of every element as its [`Region::tag`] byte, borrowed without a copy (the
+    /// tags written to files are [`Mesh::cell_tags`]).
+    pub fn region_tags(&self) -> &[u8] {
+        // SAFETY: `Region` is a fieldless `#[repr(u8)]` enum: every value is one initialized
+        // byte holding its tag.
+        unsafe { std::slice::from_raw_parts(self.regions.as_ptr().cast(), self.regions.len()) }
     }
 
     /// The tag of every element, in element order.
@@ -268,6 +295,22 @@ mod tests {
         let outer = mesh.region(Region::Exterior);
         assert_eq!(outer.elements, vec![[0, 1, 2]]);
         assert_eq!(outer.vertices[0], DVec3::X);
+    }
+
+    #[test]
+    fn flat_views_follow_the_vectors() {
+        let mesh = TetMesh {
+            vertices: vec![DVec3::ZERO, DVec3::X, DVec3::new(0.5, 2.0, -3.0), DVec3::Z],
+            elements: vec![[0, 1, 2, 3], [3, 2, 1, 0]],
+            regions: vec![Region::Exterior, Region::Interior],
+            ..Default::default()
+        };
+        let coords = mesh.coords();
+        assert_eq!(coords.len(), 12);
+        assert_eq!(&coords[6..9], &[0.5, 2.0, -3.0]);
+        assert_eq!(coords.as_ptr().cast(), mesh.vertices.as_ptr());
+        assert_eq!(mesh.indices(), &[0, 1, 2, 3, 3, 2, 1, 0]);
+        assert_eq!(mesh.region_tags(), &[2, 1]);
     }
 
     #[test]

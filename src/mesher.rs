@@ -5,6 +5,7 @@ use bevy_ecs::prelude::*;
 
 use crate::check::signed_measure;
 use crate::components::{Cell, CellKey, GridPoint, Minimizer, VertexId};
+use crate::error::{Error, Result};
 use crate::mesh::Mesh;
 use crate::options::Options;
 use crate::pipeline::Pipeline;
@@ -121,9 +122,43 @@ pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> MeshRe
     }
 }
 
+/// `result` when it passes its invariant check, else [`Error::InvalidMesh`] with the problems:
+/// what the checked meshing calls return.
+pub fn checked<const N: usize>(result: MeshResult<N>) -> Result<MeshResult<N>> {
+    let check = result.check();
+    if check.is_valid() {
+        Ok(result)
+    } else {
+        Err(Error::InvalidMesh(check.problems()))
+    }
+}
+
 /// The number of extra minimizers in the world.
 pub fn extra_minimizer_count(world: &World) -> usize {
     world
         .try_query::<&Minimizer>()
         .map_or(0, |mut q| q.iter(world).filter(|m| m.extra).count())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checked_refuses_an_inverted_element() {
+        let options = Options {
+            max_level: 5,
+            ..Options::tri()
+        };
+        let circle = crate::shapes::circle(glam::DVec2::ZERO, 1.0);
+        let mut result = crate::tri::mesh_contours_unchecked(&[circle], &options).unwrap();
+        result.check().assert_valid();
+        result.mesh.elements[0].swap(0, 1);
+        let Err(Error::InvalidMesh(problems)) = checked(result) else {
+            panic!("an inverted triangle passed the check");
+        };
+        assert!(!problems.is_empty());
+        let message = Error::InvalidMesh(problems).in_file("disc.svg").to_string();
+        assert!(message.starts_with("disc.svg: the mesh failed its invariant check: "));
+    }
 }

@@ -67,7 +67,8 @@ impl std::str::FromStr for InsideTest {
     }
 }
 
-/// Options of a meshing run. `Options::default()` gives a sensible mesh for any input.
+/// Options of a meshing run. Start from [`Options::tri`] or [`Options::tet`]: the sensible
+/// defaults differ by dimension, so there is no `Default`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Options {
     /// Region(s) to output.
@@ -90,8 +91,9 @@ pub struct Options {
     pub inside: InsideTest,
 }
 
-impl Default for Options {
-    fn default() -> Self {
+impl Options {
+    /// Defaults for the 2D mesher.
+    pub fn tri() -> Options {
         Options {
             region: RegionSelection::Interior,
             max_level: 10,
@@ -103,17 +105,20 @@ impl Default for Options {
             inside: InsideTest::Strict,
         }
     }
-}
 
-impl Options {
     /// Defaults for the 3D mesher: the octree grows as the cube of its resolution, so it
     /// stops four levels earlier than the quadtree.
-    pub fn default_3d() -> Options {
+    pub fn tet() -> Options {
         Options {
             max_level: 6,
-            min_level: 3,
-            ..Options::default()
+            ..Options::tri()
         }
+    }
+
+    /// Sets `max_level`, lowering `min_level` to it when above: what `--max-level` does.
+    pub fn set_max_level(&mut self, level: u8) {
+        self.max_level = level;
+        self.min_level = self.min_level.min(level);
     }
 }
 
@@ -142,5 +147,22 @@ impl Options {
             )));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_dimension_has_its_defaults() {
+        let (tri, tet) = (Options::tri(), Options::tet());
+        assert!(tet.max_level < tri.max_level, "the octree stops earlier");
+        assert!(tri.validate().is_ok() && tet.validate().is_ok());
+        let mut options = Options::tet();
+        options.set_max_level(2);
+        assert_eq!((options.max_level, options.min_level), (2, 2));
+        options.set_max_level(9);
+        assert_eq!((options.max_level, options.min_level), (9, 2));
     }
 }

@@ -79,6 +79,12 @@ pub struct GroupCount {
 }
 
 impl Report {
+    /// What `dcmesh check` reports of a mesh that comes without its input or root box (the box
+    /// faces are those on the bounding box of the region boundaries).
+    pub fn of_mesh<const N: usize>(mesh: &Mesh<N>) -> Report {
+        Report::of_check(mesh, &check(mesh, &CheckOptions::default(), None))
+    }
+
     /// The measures of any mesh and its check: what `dcmesh check` reports. The parts that
     /// need the input or the pipeline are empty (`hausdorff_rel` is NaN, written as null).
     pub fn of_check<const N: usize>(mesh: &Mesh<N>, check: &MeshCheck) -> Report {

@@ -59,8 +59,13 @@ pub fn solid_with(surface: &Surface, inside: InsideTest) -> Result<Solid> {
     }
 }
 
-/// Meshes a closed surface.
+/// Meshes a closed surface. A mesh that fails its invariant check is [`Error::InvalidMesh`].
 pub fn mesh_surface(surface: Surface, options: &Options) -> Result<MeshResult<4>> {
+    crate::mesher::checked(mesh_surface_unchecked(surface, options)?)
+}
+
+/// [`mesh_surface`] without the final check: the mesh comes back even when it is invalid.
+pub fn mesh_surface_unchecked(surface: Surface, options: &Options) -> Result<MeshResult<4>> {
     options.validate()?;
     let solid = solid_with(&surface, options.inside)?;
     let mut pipeline = pipeline(solid, options)?;

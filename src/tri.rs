@@ -83,14 +83,24 @@ pub fn pipeline(curve: Curve, options: &Options) -> Result<Pipeline> {
 }
 
 /// Meshes closed contours: samples them, runs the pipeline with repair, keeps the selected
-/// region(s).
+/// region(s). A mesh that fails its invariant check is [`Error::InvalidMesh`].
 pub fn mesh_contours(contours: &[Contour], options: &Options) -> Result<MeshResult<3>> {
-    let curve = curve_from_contours(contours, options)?;
-    mesh_curve(curve, options)
+    crate::mesher::checked(mesh_contours_unchecked(contours, options)?)
 }
 
-/// Meshes an already sampled curve.
+/// [`mesh_contours`] without the final check: the mesh comes back even when it is invalid.
+pub fn mesh_contours_unchecked(contours: &[Contour], options: &Options) -> Result<MeshResult<3>> {
+    let curve = curve_from_contours(contours, options)?;
+    mesh_curve_unchecked(curve, options)
+}
+
+/// Meshes an already sampled curve; an invalid mesh is [`Error::InvalidMesh`].
 pub fn mesh_curve(curve: Curve, options: &Options) -> Result<MeshResult<3>> {
+    crate::mesher::checked(mesh_curve_unchecked(curve, options)?)
+}
+
+/// [`mesh_curve`] without the final check.
+pub fn mesh_curve_unchecked(curve: Curve, options: &Options) -> Result<MeshResult<3>> {
     let mut pipeline = pipeline(curve, options)?;
     Ok(crate::mesher::run::<3>(&mut pipeline, options))
 }

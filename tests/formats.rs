@@ -196,7 +196,7 @@ fn two_cubes_get_two_interfaces_and_surfaces_read_back() {
     surface
         .triangles
         .extend(other.triangles.iter().map(|t| t.map(|v| v + offset)));
-    let mut options = dcmesh::Options::default_3d();
+    let mut options = dcmesh::Options::tet();
     options.region = dcmesh::RegionSelection::Both;
     options.max_level = 5;
     let result = dcmesh::tet::mesh_surface(surface.clone(), &options).unwrap();

@@ -64,7 +64,7 @@ fn shape(name: &str) -> (Vec<Contour>, f64) {
 fn settings(fine: bool, region: RegionSelection) -> Options {
     let mut options = Options {
         region,
-        ..Options::default()
+        ..Options::tri()
     };
     if fine {
         options.max_level = 12;
@@ -316,20 +316,20 @@ fn options_are_validated() {
     for options in [
         Options {
             max_level: 200,
-            ..Options::default()
+            ..Options::tri()
         },
         Options {
             min_level: 9,
             max_level: 5,
-            ..Options::default()
+            ..Options::tri()
         },
         Options {
             tolerance: 0.0,
-            ..Options::default()
+            ..Options::tri()
         },
         Options {
             tolerance: f64::NAN,
-            ..Options::default()
+            ..Options::tri()
         },
     ] {
         assert!(matches!(
@@ -337,7 +337,7 @@ fn options_are_validated() {
             Err(dcmesh::Error::Options(_))
         ));
     }
-    assert!(tri::mesh_contours(&[], &Options::default()).is_err());
+    assert!(tri::mesh_contours(&[], &Options::tri()).is_err());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -371,7 +371,7 @@ fn result_of(pipeline: &dcmesh::Pipeline, mesh: dcmesh::TriMesh) -> MeshResult<3
 fn pipeline_step_by_step() {
     let options = Options {
         region: RegionSelection::Both,
-        ..Options::default()
+        ..Options::tri()
     };
     let mut pipeline = circle_pipeline(&options);
     assert_eq!(pipeline.next_stage(), Some(Stage::Refine));
@@ -500,7 +500,7 @@ fn counting_minimize(world: &mut World) {
 fn replaced_minimize_stage_runs_in_its_place() {
     let options = Options {
         region: RegionSelection::Both,
-        ..Options::default()
+        ..Options::tri()
     };
     let (reference, _) = mesh_and_check("circle", &[shapes::circle(DVec2::ZERO, 1.0)], &options);
 
@@ -535,7 +535,7 @@ fn noop_quality_stage_leaves_a_valid_mesh() {
     let contours = [shapes::flower(0.3, 5.0)];
     let options = Options {
         region: RegionSelection::Both,
-        ..Options::default()
+        ..Options::tri()
     };
     let curve = tri::curve_from_contours(&contours, &options).unwrap();
     let mut pipeline = tri::pipeline(curve, &options).unwrap();
@@ -572,7 +572,7 @@ fn thread_counts_give_the_same_mesh() {
         let options = Options {
             region: RegionSelection::Both,
             threads,
-            ..Options::default()
+            ..Options::tri()
         };
         let result = tri::mesh_contours(&contours, &options).unwrap();
         result.check().assert_valid();
@@ -595,7 +595,7 @@ fn switching_stages_off_keeps_meshes_valid() {
                 region: RegionSelection::Both,
                 extra_minimizers,
                 quality,
-                ..Options::default()
+                ..Options::tri()
             };
             let what = format!("{name} (extra_minimizers {extra_minimizers}, quality {quality})");
             let (result, _) = mesh_and_check(&what, &contours, &options);

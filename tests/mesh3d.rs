@@ -1,7 +1,7 @@
 //! The 3D mesher on closed test surfaces (tests/shapes3d): DESIGN.md §3 invariants 1-4 on
 //! every mesh, interior volumes against the analytic ones, and the dihedral angles.
 //!
-//! Each case (shape × level, `Options::default_3d()`, region `Both`) is a module with:
+//! Each case (shape × level, `Options::tet()`, region `Both`) is a module with:
 //! - `valid`: invariants 1-4 (`MeshCheck::assert_valid`, tiling error < 1e-9) and the interior
 //!   volume against the analytic one. Never weakened: a case that fails is `#[ignore]`d with
 //!   its problems in the reason.
@@ -64,8 +64,8 @@ fn options(level: u8, region: Region3) -> Options {
     Options {
         region: region.selection(),
         max_level: level,
-        min_level: Options::default_3d().min_level.min(level),
-        ..Options::default_3d()
+        min_level: Options::tet().min_level.min(level),
+        ..Options::tet()
     }
 }
 

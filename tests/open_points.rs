@@ -21,7 +21,7 @@ fn edges_with_both_ends_snapped_follow_the_curve() {
     let hole = square(DVec2::ZERO, DVec2::splat(0.375));
     let options = Options {
         region: RegionSelection::Both,
-        ..Options::default()
+        ..Options::tri()
     };
     let result = dcmesh::tri::mesh_contours(&[outer, hole], &options).unwrap();
     let check = result.check();
@@ -105,11 +105,11 @@ fn regions_meet_exactly_on_the_curve() {
         &contours,
         &Options {
             region: RegionSelection::Both,
-            ..Options::default()
+            ..Options::tri()
         },
     )
     .unwrap();
-    let inner = dcmesh::tri::mesh_contours(&contours, &Options::default()).unwrap();
+    let inner = dcmesh::tri::mesh_contours(&contours, &Options::tri()).unwrap();
     both.check().assert_valid();
     inner.check().assert_valid();
     assert_eq!(

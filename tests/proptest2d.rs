@@ -124,7 +124,7 @@ fn random_smooth_curves_give_valid_meshes() {
     };
     let options = Options {
         region: RegionSelection::Both,
-        ..Options::default()
+        ..Options::tri()
     };
     let outcome = runner.run(&case(), |case| {
         // The curve is simple and its radius stays in [0.4, 1.6] (before scaling).

@@ -28,7 +28,7 @@ fn main() {
         let options = Options {
             region: RegionSelection::Both,
             max_level: level,
-            ..Options::default_3d()
+            ..Options::tet()
         };
         let t = std::time::Instant::now();
         match tet::mesh_surface(s, &options) {

@@ -22,7 +22,7 @@ fn main() {
         max_level: level,
         extra_minimizers: extra,
         quality: std::env::var("NOQ").is_err(),
-        ..Default::default()
+        ..Options::tri()
     };
     let contours = match which.as_str() {
         "ellipse" => vec![shapes::ellipse(2.0, 1.0)],

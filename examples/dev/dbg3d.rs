@@ -11,7 +11,7 @@ fn main() {
         max_level: level,
         min_level: 3,
         quality: std::env::var("Q").is_ok(),
-        ..Options::default_3d()
+        ..Options::tet()
     };
     let surface = match std::env::args().nth(2) {
         Some(b) if b == "box" => shapes::cuboid(

@@ -20,7 +20,7 @@ fn main() {
         threads: std::env::var("THREADS")
             .map(|t| t.parse().unwrap())
             .unwrap_or(0),
-        ..Default::default()
+        ..Options::tri()
     };
     if let Some(t) = args.get(2) {
         options.tolerance = t.parse().unwrap();

@@ -10,7 +10,7 @@ fn main() {
         max_level: level,
         min_level: 3.min(level),
         quality: std::env::var("NOQ").is_err(),
-        ..Options::default_3d()
+        ..Options::tet()
     };
     let cases = vec![
         ("sphere", shapes::icosphere(5, DVec3::ZERO, 1.0)),

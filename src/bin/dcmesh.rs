@@ -101,14 +101,13 @@ struct Common {
 impl Common {
     fn options(&self, dimension: usize) -> Options {
         let mut options = if dimension == 2 {
-            Options::default()
+            Options::tri()
         } else {
-            Options::default_3d()
+            Options::tet()
         };
         options.region = self.region;
         if let Some(level) = self.max_level {
-            options.max_level = level;
-            options.min_level = options.min_level.min(level);
+            options.set_max_level(level);
         }
         if let Some(level) = self.min_level {
             options.min_level = level;
@@ -162,12 +161,12 @@ fn run(args: &Common, dimension: usize) -> Result<(), String> {
     let show = |e: Error| e.to_string();
     if dimension == 2 {
         let contours = dcmesh::io::read_contours(&args.input).map_err(show)?;
-        let result = dcmesh::tri::mesh_contours(&contours, &options)
+        let result = dcmesh::tri::mesh_contours_unchecked(&contours, &options)
             .map_err(|e| show(e.in_file(&args.input)))?;
         finish(args, &options, &result, start, "triangles")
     } else {
         let surface = dcmesh::io::read_surface(&args.input).map_err(show)?;
-        let result = dcmesh::tet::mesh_surface(surface, &options)
+        let result = dcmesh::tet::mesh_surface_unchecked(surface, &options)
             .map_err(|e| show(e.in_file(&args.input)))?;
         finish(args, &options, &result, start, "tetrahedra")
     }
@@ -190,13 +189,11 @@ fn finish<const N: usize>(
                 .unwrap_or("selected")
         ));
     }
+    // Meshed unchecked: the report's check is the one check of the run.
     let report = result.report();
     if !report.valid {
-        return Err(format!(
-            "{}: the mesh failed its invariant check, nothing written: {}",
-            args.input.display(),
-            report.problems.join("; ")
-        ));
+        let error = Error::InvalidMesh(report.problems.clone()).in_file(&args.input);
+        return Err(format!("{error} (nothing written)"));
     }
     dcmesh::io::write_mesh_as(&args.output, &result.mesh, args.binary)
         .map_err(|e| e.to_string())?;
@@ -295,8 +292,8 @@ fn check(args: &CheckArgs) -> Result<bool, String> {
     }
     let mesh = dcmesh::io::read_mesh(&args.mesh).map_err(|e| e.to_string())?;
     let report = match &mesh {
-        dcmesh::io::AnyMesh::Tri(m) => checked(m),
-        dcmesh::io::AnyMesh::Tet(m) => checked(m),
+        dcmesh::io::AnyMesh::Tri(m) => dcmesh::Report::of_mesh(m),
+        dcmesh::io::AnyMesh::Tet(m) => dcmesh::Report::of_mesh(m),
     };
     if let Some(path) = &args.report {
         let mut value = serde_json::to_value(&report).expect("reports serialize");
@@ -341,11 +338,4 @@ fn check(args: &CheckArgs) -> Result<bool, String> {
         );
     }
     Ok(report.valid)
-}
-
-/// The report of a mesh read from a file (no root box or input: the box faces are those on
-/// the bounding box of the region boundaries).
-fn checked<const N: usize>(mesh: &dcmesh::Mesh<N>) -> dcmesh::Report {
-    let check = dcmesh::check::check(mesh, &dcmesh::check::CheckOptions::default(), None);
-    dcmesh::Report::of_check(mesh, &check)
 }

@@ -11,20 +11,37 @@ use crate::geometry::contour::Contour;
 use crate::geometry::surface::Surface;
 use crate::mesh::Mesh;
 
+// One Cargo feature per format family (all on with `io`); `cells` and `medit` hold what the
+// mesh formats share and have no dependency, so they are always built.
+#[cfg_attr(not(feature = "io"), allow(dead_code))]
 pub mod cells;
+#[cfg(feature = "geojson")]
 pub mod geojson;
+#[cfg(feature = "gltf")]
 pub mod gltf;
+#[cfg(feature = "inp")]
 pub mod inp;
+#[cfg_attr(not(feature = "io"), allow(dead_code))]
 pub mod medit;
+#[cfg(feature = "msh")]
 pub mod msh;
+#[cfg(any(feature = "node", feature = "poly"))]
 pub mod node;
+#[cfg(feature = "obj")]
 pub mod obj;
+#[cfg(feature = "off")]
 pub mod off;
+#[cfg(feature = "ply")]
 pub mod ply;
+#[cfg(feature = "poly")]
 pub mod poly;
+#[cfg(feature = "stl")]
 pub mod stl;
+#[cfg(feature = "svg")]
 pub mod svg;
+#[cfg(feature = "vtk")]
 pub mod vtk;
+#[cfg(feature = "vtu")]
 pub mod vtu;
 
 pub use cells::{AnyMesh, MeshData};
@@ -38,6 +55,7 @@ pub fn extension(path: &Path) -> String {
 }
 
 /// A parser's message as an error naming the file.
+#[cfg_attr(not(feature = "io"), allow(dead_code))]
 fn parse_error(path: &Path) -> impl Fn(String) -> Error + '_ {
     move |message| Error::Parse {
         path: path.to_owned(),
@@ -45,6 +63,7 @@ fn parse_error(path: &Path) -> impl Fn(String) -> Error + '_ {
     }
 }
 
+#[cfg_attr(not(feature = "io"), allow(dead_code))]
 fn read_text(path: &Path) -> Result<String> {
     let bytes = read_bytes(path)?;
     String::from_utf8(bytes).map_err(|_| Error::Parse {
@@ -53,6 +72,7 @@ fn read_text(path: &Path) -> Result<String> {
     })
 }
 
+#[cfg_attr(not(feature = "io"), allow(dead_code))]
 fn read_bytes(path: &Path) -> Result<Vec<u8>> {
     let bytes = std::fs::read(path).map_err(|source| Error::Io {
         path: path.to_owned(),
@@ -69,10 +89,14 @@ fn read_bytes(path: &Path) -> Result<Vec<u8>> {
 
 /// Reads the closed outlines of a 2D input: `.svg`, `.geojson` / `.json`, or Triangle's
 /// `.poly` (its segments joined into loops).
+#[cfg_attr(not(feature = "io"), allow(unreachable_code, unused_variables))]
 pub fn read_contours(path: &Path) -> Result<Vec<Contour>> {
-    let contours = match extension(path).as_str() {
+    let contours: Vec<Contour> = match extension(path).as_str() {
+        #[cfg(feature = "svg")]
         "svg" => svg::read(path, &read_text(path)?)?,
+        #[cfg(feature = "geojson")]
         "geojson" | "json" => geojson::read(path, &read_text(path)?)?,
+        #[cfg(feature = "poly")]
         "poly" => poly::read(&read_bytes(path)?).map_err(parse_error(path))?,
         other => {
             return Err(Error::Parse {
@@ -95,19 +119,26 @@ pub fn read_contours(path: &Path) -> Result<Vec<Contour>> {
 /// Reads a closed triangle surface: `.obj`, `.gltf`, `.glb`, `.stl`, `.off`, `.ply` or the
 /// triangles of a Gmsh `.msh`.
 /// The surface is not validated here; see [`Surface::validate`].
+#[cfg_attr(not(feature = "io"), allow(unreachable_code, unused_variables))]
 pub fn read_surface(path: &Path) -> Result<Surface> {
     let surface = match extension(path).as_str() {
+        #[cfg(feature = "obj")]
         "obj" => {
             read_bytes(path)?;
             obj::read(path)?
         }
+        #[cfg(feature = "gltf")]
         "gltf" | "glb" => {
             read_bytes(path)?;
             gltf::read(path)?
         }
+        #[cfg(feature = "stl")]
         "stl" => stl::read(path, &read_bytes(path)?)?,
+        #[cfg(feature = "off")]
         "off" => off::read(path, &read_text(path)?)?,
+        #[cfg(feature = "ply")]
         "ply" => ply::read(&read_bytes(path)?).map_err(parse_error(path))?,
+        #[cfg(feature = "msh")]
         "msh" => msh::read_surface(&read_bytes(path)?).map_err(parse_error(path))?,
         other => {
             return Err(Error::Parse {
@@ -128,13 +159,19 @@ const MESH_INPUTS: &str = ".vtu, .vtk, .msh, .mesh, or .node with its .ele";
 /// Reads a triangle or tetrahedral mesh: `.vtu`, legacy `.vtk`, Gmsh `.msh` (2.2 or 4.1,
 /// ASCII or binary), Medit `.mesh`, or TetGen / Triangle `.node` with the `.ele` beside it
 /// (either name may be given).
+#[cfg_attr(not(feature = "io"), allow(unreachable_code, unused_variables))]
 pub fn read_mesh(path: &Path) -> Result<AnyMesh> {
     let ext = extension(path);
-    let data = match ext.as_str() {
+    let data: Result<MeshData, String> = match ext.as_str() {
+        #[cfg(feature = "vtu")]
         "vtu" => vtu::read(&read_bytes(path)?),
+        #[cfg(feature = "vtk")]
         "vtk" => vtk::read(&read_bytes(path)?),
+        #[cfg(feature = "msh")]
         "msh" => msh::read(&read_bytes(path)?),
+        #[cfg(feature = "medit")]
         "mesh" => medit::read(&read_bytes(path)?),
+        #[cfg(feature = "node")]
         "node" | "ele" => {
             let nodes = path.with_extension("node");
             let elements = path.with_extension("ele");
@@ -160,14 +197,22 @@ pub const MESH_OUTPUTS: &str = ".vtu, .vtk, .msh (Gmsh 4.1), .mesh (Medit), .inp
 
 /// Writes `mesh` in the format given by the extension of `path` (see [`MESH_OUTPUTS`]);
 /// `binary` selects the binary form of `.msh` and `.vtk`.
+#[cfg_attr(not(feature = "io"), allow(unreachable_code, unused_variables))]
 pub fn write_mesh_as<const N: usize>(path: &Path, mesh: &Mesh<N>, binary: bool) -> Result<()> {
     match extension(path).as_str() {
+        #[cfg(feature = "vtu")]
         "vtu" => write_atomic(path, |w| vtu::write(w, mesh)),
+        #[cfg(feature = "vtk")]
         "vtk" => write_atomic(path, |w| vtk::write(w, mesh, binary)),
+        #[cfg(feature = "msh")]
         "msh" => write_atomic(path, |w| msh::write(w, mesh, binary)),
+        #[cfg(feature = "medit")]
         "mesh" => write_atomic(path, |w| medit::write(w, mesh)),
+        #[cfg(feature = "inp")]
         "inp" => write_atomic(path, |w| inp::write(w, mesh)),
+        #[cfg(feature = "obj")]
         "obj" => write_atomic(path, |w| obj::write(w, mesh)),
+        #[cfg(feature = "ply")]
         "ply" => write_atomic(path, |w| ply::write(w, mesh)),
         other => Err(Error::Options(format!(
             "{}: unknown output format '.{other}' (expected {MESH_OUTPUTS})",
@@ -183,10 +228,23 @@ pub fn write_mesh<const N: usize>(path: &Path, mesh: &Mesh<N>) -> Result<()> {
 
 /// True when [`write_mesh`] knows the extension of `path`.
 pub fn is_mesh_format(path: &Path) -> bool {
-    matches!(
-        extension(path).as_str(),
-        "vtu" | "vtk" | "msh" | "mesh" | "inp" | "obj" | "ply"
-    )
+    match extension(path).as_str() {
+        #[cfg(feature = "vtu")]
+        "vtu" => true,
+        #[cfg(feature = "vtk")]
+        "vtk" => true,
+        #[cfg(feature = "msh")]
+        "msh" => true,
+        #[cfg(feature = "medit")]
+        "mesh" => true,
+        #[cfg(feature = "inp")]
+        "inp" => true,
+        #[cfg(feature = "obj")]
+        "obj" => true,
+        #[cfg(feature = "ply")]
+        "ply" => true,
+        _ => false,
+    }
 }
 
 /// Writes through `write` into a temporary file beside `path`, then renames it over `path`,

@@ -893,7 +893,7 @@ mod tests {
         let options = crate::Options {
             region: crate::RegionSelection::Both,
             max_level: 6,
-            ..Default::default()
+            ..crate::Options::tri()
         };
         let result = crate::tri::mesh_contours(&[contour], &options).unwrap();
         result.check().assert_valid();

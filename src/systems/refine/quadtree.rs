@@ -100,7 +100,7 @@ mod tests {
         let options = crate::Options {
             region: crate::RegionSelection::Both,
             max_level: 7,
-            ..Default::default()
+            ..crate::Options::tri()
         };
         for gap in [0.02, 0.01] {
             let result =
