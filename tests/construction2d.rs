@@ -51,7 +51,7 @@ fn construction(tolerance: f64) -> Options {
         quality: false,
         max_level: MAX_LEVEL,
         tolerance,
-        ..Options::default()
+        ..Options::tri()
     }
 }
 

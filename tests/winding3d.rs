@@ -94,7 +94,7 @@ fn options(inside: InsideTest) -> Options {
         region: RegionSelection::Both,
         max_level: 5,
         inside,
-        ..Options::default_3d()
+        ..Options::tet()
     }
 }
 
