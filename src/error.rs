@@ -28,11 +28,14 @@ pub enum Error {
     /// An option is out of range or two options contradict each other.
     #[error("invalid option: {0}")]
     Options(String),
+    /// The run would make more elements than the limit allows (see [`crate::limits`]).
+    #[error("{0}")]
+    TooLarge(String),
 }
 
 impl Error {
     /// Attaches a path to a [`Error::Geometry`] or [`Error::InvalidMesh`] error found while
-    /// meshing a file's content.
+    /// meshing a file's content, or to a [`Error::TooLarge`] refusal.
     pub fn in_file(self, path: impl Into<PathBuf>) -> Error {
         match self {
             Error::Geometry(message) => Error::InvalidInput {
@@ -43,6 +46,9 @@ impl Error {
                 path: path.into(),
                 message: invalid.to_string(),
             },
+            Error::TooLarge(message) => {
+                Error::TooLarge(format!("{}: {message}", path.into().display()))
+            }
             other => other,
         }
     }

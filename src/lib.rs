@@ -8,6 +8,7 @@ pub mod enumerate2d;
 pub mod error;
 pub mod geometry;
 pub mod io;
+pub mod limits;
 pub mod mesh;
 pub mod mesher;
 pub mod options;

@@ -1,6 +1,7 @@
 //! User options shared by the 2D and 3D meshers.
 
 use crate::error::{Error, Result};
+pub use crate::geometry::repair::FillRule;
 use crate::mesh::Region;
 
 /// Which side(s) of the boundary to mesh.
@@ -89,6 +90,16 @@ pub struct Options {
     pub quality: bool,
     /// 3D: how inside and outside are decided.
     pub inside: InsideTest,
+    /// 2D: repair outlines the strict reading refuses (self-touching or crossing rings,
+    /// zero-width spikes) by recomputing their fill; off keeps the refusal.
+    pub repair: bool,
+    /// 2D: the fill rule of the repair. `NonZero` always recomputes the fill, since it can
+    /// differ from the even-odd reading of clean nested rings.
+    pub fill: FillRule,
+    /// Largest number of elements a run may make; larger runs are refused before they
+    /// allocate. The default is [`crate::limits::default_max_elements`], from the memory
+    /// available.
+    pub max_elements: usize,
 }
 
 impl Options {
@@ -103,6 +114,9 @@ impl Options {
             extra_minimizers: true,
             quality: true,
             inside: InsideTest::Strict,
+            repair: true,
+            fill: FillRule::EvenOdd,
+            max_elements: crate::limits::default_max_elements(),
         }
     }
 
@@ -146,7 +160,27 @@ impl Options {
                 self.tolerance
             )));
         }
+        if self.max_elements == 0 {
+            return Err(Error::Options("max-elements must be at least 1".into()));
+        }
+        if self.fill == FillRule::NonZero && !self.repair {
+            return Err(Error::Options(
+                "fill nonzero is applied by the repair, which no-repair turns off".into(),
+            ));
+        }
         Ok(())
+    }
+
+    /// Refuses options whose `min_level` alone makes more elements than `max_elements`
+    /// (every cell is split to `min_level` before anything else is decided).
+    pub fn check_min_level(&self, dim: usize) -> Result<()> {
+        use crate::limits::{check, elements_for_leaves, leaves_at_level};
+        let estimate = elements_for_leaves(dim, leaves_at_level(dim, self.min_level));
+        check(
+            estimate,
+            self.max_elements,
+            &format!("min-level {}", self.min_level),
+        )
     }
 }
 

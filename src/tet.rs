@@ -16,8 +16,10 @@ use crate::resources::{
 use crate::systems::{adjust, balance, connect, extra_minimizer, minimize, quality, refine};
 
 /// A pipeline with the default 3D systems in every stage, ready to [`Pipeline::run`].
+/// Refuses runs whose `min_level` alone exceeds `options.max_elements`.
 pub fn pipeline(solid: Solid, options: &Options) -> Result<Pipeline> {
     options.validate()?;
+    options.check_min_level(3)?;
     let solid = Arc::new(solid);
     let (lo, hi) = solid.surface.bounding_box();
     let mut world = World::new();
@@ -67,6 +69,7 @@ pub fn mesh_surface(surface: Surface, options: &Options) -> Result<MeshResult<4>
 /// [`mesh_surface`] without the final check: the mesh comes back even when it is invalid.
 pub fn mesh_surface_unchecked(surface: Surface, options: &Options) -> Result<MeshResult<4>> {
     options.validate()?;
+    options.check_min_level(3)?;
     let solid = solid_with(&surface, options.inside)?;
     let mut pipeline = pipeline(solid, options)?;
     Ok(crate::mesher::run::<4>(&mut pipeline, options))

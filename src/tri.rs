@@ -7,6 +7,7 @@ use bevy_ecs::prelude::*;
 use crate::error::{Error, Result};
 use crate::geometry::contour::Contour;
 use crate::geometry::curve::{Curve, Sampling, sample_contours};
+use crate::geometry::repair::{FillRule, RepairSummary, repair};
 use crate::options::Options;
 use crate::pipeline::{Pipeline, Stage};
 use crate::report::MeshResult;
@@ -17,7 +18,43 @@ use crate::systems::{adjust, balance, connect, extra_minimizer, minimize, qualit
 
 /// Samples contours into a [`Curve`] (paper §3.1: turn <= 10° between neighbouring chords,
 /// chord error below `options.tolerance` times the bounding-box diagonal) and validates it.
+/// Strict: refuses outlines that touch or cross themselves; see [`prepare_curve`].
 pub fn curve_from_contours(contours: &[Contour], options: &Options) -> Result<Curve> {
+    let (flattening, size_samples, _) = samplings(contours, options)?;
+    Curve::new(sample_contours(contours, flattening), size_samples).map_err(Error::Geometry)
+}
+
+/// The curve to mesh: the strict [`curve_from_contours`] when it accepts the input, else (with
+/// `options.repair`) the curve of the [repaired](crate::geometry::repair::repair) outlines,
+/// with what the repair changed.
+pub fn prepare_curve(
+    contours: &[Contour],
+    options: &Options,
+) -> Result<(Curve, Option<RepairSummary>)> {
+    let (flattening, size_samples, extent) = samplings(contours, options)?;
+    if options.fill == FillRule::EvenOdd || !options.repair {
+        match Curve::new(sample_contours(contours, flattening), size_samples) {
+            Ok(curve) => return Ok((curve, None)),
+            Err(message) if !options.repair => return Err(Error::Geometry(message)),
+            Err(_) => {}
+        }
+    }
+    // Touching points are opened by a few finest cells (the root is 1.5 extents wide).
+    let gap = 4.0 * 1.5 * extent * 0.5f64.powi(options.max_level as i32);
+    let (repaired, summary) = repair(contours, options.fill, flattening, gap);
+    if repaired.is_empty() {
+        return Err(Error::Geometry(format!(
+            "nothing encloses any area after the repair ({summary})"
+        )));
+    }
+    let curve = Curve::new(sample_contours(&repaired, flattening), size_samples)
+        .map_err(|e| Error::Geometry(format!("{e}, even after the repair ({summary})")))?;
+    Ok((curve, Some(summary)))
+}
+
+/// The flattening and size samplings for `contours`, and their largest extent; refuses bad
+/// options, non-finite coordinates and empty input.
+fn samplings(contours: &[Contour], options: &Options) -> Result<(Sampling, Sampling, f64)> {
     options.validate()?;
     if contours
         .iter()
@@ -49,12 +86,14 @@ pub fn curve_from_contours(contours: &[Contour], options: &Options) -> Result<Cu
         max_turn_deg: 10.0,
         chord_error: options.tolerance * diagonal,
     };
-    Curve::new(sample_contours(contours, flattening), size_samples).map_err(Error::Geometry)
+    Ok((flattening, size_samples, (hi - lo).max_element()))
 }
 
 /// A pipeline with the default 2D systems in every stage, ready to [`Pipeline::run`].
+/// Refuses runs whose `min_level` alone exceeds `options.max_elements`.
 pub fn pipeline(curve: Curve, options: &Options) -> Result<Pipeline> {
     options.validate()?;
+    options.check_min_level(2)?;
     let curve = Arc::new(curve);
     let (lo, hi) = (curve.min.extend(0.0), curve.max.extend(0.0));
     let mut world = World::new();
@@ -82,15 +121,15 @@ pub fn pipeline(curve: Curve, options: &Options) -> Result<Pipeline> {
     Ok(pipeline)
 }
 
-/// Meshes closed contours: samples them, runs the pipeline with repair, keeps the selected
-/// region(s). A mesh that fails its invariant check is [`Error::InvalidMesh`].
+/// Meshes closed contours: samples them (repairing them if `options.repair` and they need
+/// it), runs the pipeline with repair, keeps the selected region(s). A mesh that fails its invariant check is [`Error::InvalidMesh`].
 pub fn mesh_contours(contours: &[Contour], options: &Options) -> Result<MeshResult<3>> {
     crate::mesher::checked(mesh_contours_unchecked(contours, options)?)
 }
 
 /// [`mesh_contours`] without the final check: the mesh comes back even when it is invalid.
 pub fn mesh_contours_unchecked(contours: &[Contour], options: &Options) -> Result<MeshResult<3>> {
-    let curve = curve_from_contours(contours, options)?;
+    let (curve, _) = prepare_curve(contours, options)?;
     mesh_curve_unchecked(curve, options)
 }
 

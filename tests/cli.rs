@@ -315,19 +315,22 @@ fn rejects_a_geojson_ring_that_is_not_closed() {
 }
 
 #[test]
-fn rejects_a_self_intersecting_ring() {
+fn rejects_a_self_intersecting_ring_without_repair() {
+    let strict = |name: &str, content: &[u8], output: &str| {
+        rejects_with(name, Some(content), output, &["--no-repair"], name)
+    };
     // Lobes of different sizes, so that the signed area is not zero.
     let bow_tie = br#"{"type": "Feature", "properties": {}, "geometry":
         {"type": "Polygon", "coordinates": [[[0, 0], [6, 6], [6, 0], [0, 4], [0, 0]]]}}"#;
-    let message = rejects("bowtie.geojson", Some(bow_tie), "out.vtu");
+    let message = strict("bowtie.geojson", bow_tie, "out.vtu");
     assert!(message.contains("intersects itself"), "{message}");
     // A symmetric bow tie encloses no signed area: rejected as well (as degenerate).
     let symmetric =
         br#"{"type": "Polygon", "coordinates": [[[0, 0], [4, 4], [4, 0], [0, 4], [0, 0]]]}"#;
-    rejects("symmetric.geojson", Some(symmetric), "out.vtu");
+    strict("symmetric.geojson", symmetric, "out.vtu");
     let svg =
         br#"<svg xmlns="http://www.w3.org/2000/svg"><path d="M 0 0 L 4 4 L 4 0 L 0 4 Z"/></svg>"#;
-    rejects("bowtie.svg", Some(svg), "out.msh");
+    strict("bowtie.svg", svg, "out.msh");
 }
 
 #[test]

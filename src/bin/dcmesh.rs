@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
+use dcmesh::options::FillRule;
 use dcmesh::{Error, InsideTest, MeshResult, Options, RegionSelection};
 
 #[derive(Parser)]
@@ -96,6 +97,16 @@ struct Common {
     /// self-intersecting surfaces too).
     #[arg(long, default_value = "strict")]
     inside: InsideTest,
+    /// Refuse runs estimated to make more elements than this (default: what fits the memory
+    /// available, or half the `ulimit -v` address space, at about 3.5 kB per element).
+    #[arg(long)]
+    max_elements: Option<usize>,
+    /// 2D: refuse outlines that touch or cross themselves instead of repairing them.
+    #[arg(long)]
+    no_repair: bool,
+    /// 2D: fill rule of the repair: evenodd or nonzero.
+    #[arg(long, default_value = "evenodd")]
+    fill: FillRule,
 }
 
 impl Common {
@@ -119,6 +130,11 @@ impl Common {
         options.quality = !self.no_quality;
         options.extra_minimizers = !self.no_extra_minimizers;
         options.inside = self.inside;
+        options.repair = !self.no_repair;
+        options.fill = self.fill;
+        if let Some(n) = self.max_elements {
+            options.max_elements = n;
+        }
         options
     }
 }
@@ -161,8 +177,21 @@ fn run(args: &Common, dimension: usize) -> Result<(), String> {
     let show = |e: Error| e.to_string();
     if dimension == 2 {
         let contours = dcmesh::io::read_contours(&args.input).map_err(show)?;
-        let result = dcmesh::tri::mesh_contours_unchecked(&contours, &options)
+        let (curve, repaired) = dcmesh::tri::prepare_curve(&contours, &options)
             .map_err(|e| show(e.in_file(&args.input)))?;
+        if let (Some(summary), false) = (repaired, args.quiet) {
+            eprintln!(
+                "dcmesh: warning: {}: repaired the outlines by the {} rule: {summary}",
+                args.input.display(),
+                serde_json::to_value(options.fill)
+                    .unwrap()
+                    .as_str()
+                    .unwrap_or("")
+            );
+        }
+        let result =
+            dcmesh::tri::mesh_curve_unchecked(curve, &options)
+                .map_err(|e| show(e.in_file(&args.input)))?;
         finish(args, &options, &result, start, "triangles")
     } else {
         let surface = dcmesh::io::read_surface(&args.input).map_err(show)?;

@@ -5,6 +5,7 @@ pub mod contour;
 pub mod curve;
 pub mod hausdorff;
 pub mod qef;
+pub mod repair;
 pub mod solid;
 pub mod surface;
 pub mod winding;

@@ -11,6 +11,8 @@ use crate::geometry::contour::Contour;
 use crate::geometry::surface::Surface;
 use crate::mesh::Mesh;
 
+#[cfg(feature = "io")]
+pub mod fuzz;
 // One Cargo feature per format family (all on with `io`); `cells` and `medit` hold what the
 // mesh formats share and have no dependency, so they are always built.
 #[cfg_attr(not(feature = "io"), allow(dead_code))]
@@ -248,7 +250,14 @@ pub fn is_mesh_format(path: &Path) -> bool {
 }
 
 /// Writes through `write` into a temporary file beside `path`, then renames it over `path`,
-/// so that a failure never leaves a half-written output behind.
+/// so that a failure never leaves a half-written output behind and an earlier output stays
+/// intact until the new one is complete.
+///
+/// What a kill leaves: on Linux the data goes into an unnamed file (`O_TMPFILE`), which the
+/// kernel frees when the process dies, so even `SIGKILL` while writing leaves nothing. The
+/// file gets a name (`.NAME.PID.tmp`) only for the instant between linking and renaming it;
+/// elsewhere, or where the file system has no unnamed files, it has that name from the start.
+/// A named temporary file whose process is gone is removed by the next write beside it.
 pub fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
@@ -260,20 +269,126 @@ pub fn write_atomic(
     let file_name = path
         .file_name()
         .ok_or_else(|| Error::Options(format!("{}: not a file path", path.display())))?;
-    let mut temp_name = std::ffi::OsString::from(".");
-    temp_name.push(file_name);
-    temp_name.push(format!(".{}.tmp", std::process::id()));
-    let temp: PathBuf = path.with_file_name(temp_name);
+    remove_stale_temps(path);
+    let temp: PathBuf = path.with_file_name(temp_name(file_name, std::process::id()));
+    let unnamed = unnamed_file(path);
+    let named = unnamed.is_none();
     let result = (|| {
-        let mut out = BufWriter::with_capacity(1 << 20, File::create(&temp)?);
+        let file = match unnamed {
+            Some(file) => file,
+            None => File::create(&temp)?,
+        };
+        let mut out = BufWriter::with_capacity(1 << 20, file);
         write(&mut out)?;
-        out.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+        let file = out.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        if !named {
+            // A file of this name can only be left by a dead process that had our pid.
+            let _ = std::fs::remove_file(&temp);
+            link_unnamed(&file, &temp)?;
+        }
         std::fs::rename(&temp, path)
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&temp);
     }
     result.map_err(io_error)
+}
+
+/// `.NAME.PID.tmp`: hidden, and tells which process wrote it.
+fn temp_name(file_name: &std::ffi::OsStr, pid: u32) -> std::ffi::OsString {
+    let mut name = std::ffi::OsString::from(".");
+    name.push(file_name);
+    name.push(format!(".{pid}.tmp"));
+    name
+}
+
+/// Removes the temporary files of [`write_atomic`] beside `path` whose process has died
+/// (Linux only: elsewhere there is no cheap way to tell, and they are left).
+fn remove_stale_temps(path: &Path) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let (Some(file_name), Some(name)) =
+        (path.file_name(), path.file_name().and_then(|n| n.to_str()))
+    else {
+        return;
+    };
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let prefix = format!(".{name}.");
+    for entry in entries.flatten() {
+        let entry_name = entry.file_name();
+        let Some(pid) = entry_name
+            .to_str()
+            .and_then(|n| n.strip_prefix(&prefix))
+            .and_then(|n| n.strip_suffix(".tmp"))
+            .and_then(|n| n.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if entry_name == temp_name(file_name, pid) && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+/// An unnamed file in the directory of `path`, when the system has them.
+#[cfg(target_os = "linux")]
+fn unnamed_file(path: &Path) -> Option<File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    if !Path::new("/proc/self/fd").exists() {
+        return None;
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    std::fs::OpenOptions::new()
+        .write(true)
+        .custom_flags(libc::O_TMPFILE)
+        .open(dir)
+        .ok()
+}
+
+#[cfg(not(target_os = "linux"))]
+fn unnamed_file(_path: &Path) -> Option<File> {
+    None
+}
+
+/// Gives the unnamed `file` the name `temp` (through its `/proc/self/fd` entry, which needs
+/// no privilege).
+#[cfg(target_os = "linux")]
+fn link_unnamed(file: &File, temp: &Path) -> std::io::Result<()> {
+    use std::os::fd::AsRawFd;
+    use std::os::unix::ffi::OsStrExt;
+    let source = std::ffi::CString::new(format!("/proc/self/fd/{}", file.as_raw_fd()))?;
+    let target = std::ffi::CString::new(temp.as_os_str().as_bytes())?;
+    // SAFETY: both arguments are valid NUL-terminated paths that outlive the call.
+    let status = unsafe {
+        libc::linkat(
+            libc::AT_FDCWD,
+            source.as_ptr(),
+            libc::AT_FDCWD,
+            target.as_ptr(),
+            libc::AT_SYMLINK_FOLLOW,
+        )
+    };
+    if status == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn link_unnamed(_file: &File, _temp: &Path) -> std::io::Result<()> {
+    unreachable!("no unnamed files here")
 }
 
 #[cfg(test)]
@@ -290,6 +405,28 @@ mod tests {
         });
         assert!(result.is_err());
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn stale_temporary_files_are_removed_by_the_next_write() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.vtu");
+        // Above any pid_max: no such process lives.
+        let stale = dir.path().join(".out.vtu.4294967295.tmp");
+        let alive = dir
+            .path()
+            .join(format!(".out.vtu.{}.tmp", std::process::id()));
+        let other = dir.path().join(".other.vtu.4294967295.tmp");
+        for p in [&stale, &alive, &other] {
+            std::fs::write(p, b"left by a killed run").unwrap();
+        }
+        write_atomic(&path, |w| w.write_all(b"new")).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"new");
+        assert!(!stale.exists(), "a dead process's file is removed");
+        assert!(other.exists(), "another output's file is not touched");
+        // A file with our own pid was left by an earlier process that had it: replaced.
+        assert!(!alive.exists());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
     }
 
     #[test]

@@ -1,0 +1,6 @@
+//! The geojson reader on arbitrary bytes: it may refuse them, never panic.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    let _ = dcmesh::io::fuzz::read("geojson", data);
+});

@@ -1,0 +1,179 @@
+//! Size limits: a run that would make more elements than [`Options::max_elements`] is refused
+//! before it allocates them, with a message naming `--max-elements` and the estimate, instead
+//! of dying in a failed allocation.
+//!
+//! The estimate counts leaf cells: before refinement from `min_level` alone (the tree has at
+//! least `2^(dim·min_level)` leaves), during refinement before each level is split, and after
+//! balancing, before the stages that allocate per grid point and per element.
+//!
+//! [`Options::max_elements`]: crate::options::Options::max_elements
+
+use std::sync::OnceLock;
+
+use crate::error::{Error, Result};
+
+/// Upper bound of elements per leaf cell in 2D. Measured: 1.3 to 2.4 on the test shapes
+/// (`tests::estimate_bounds_the_element_count`); each leaf side carries at most two sub-sides
+/// under 2:1 balance, each giving one triangle per side of it, so 8 is a hard ceiling short of
+/// extra minimizers. Rounded up from the measurements for margin.
+pub const ELEMENTS_PER_LEAF_2D: u64 = 4;
+
+/// The same in 3D. Measured: 4 to 7 on the test shapes.
+pub const ELEMENTS_PER_LEAF_3D: u64 = 12;
+
+/// Peak memory of a run per element it makes, in bytes, rounded up from peak resident sizes:
+/// 2D about 1.1 kB per triangle, 3D about 2.2 kB per tetrahedron (circle at level 14 and
+/// sphere at level 7, `/usr/bin/time -v`); the worse of the two with a factor 1.5.
+pub const BYTES_PER_ELEMENT: u64 = 3_500;
+
+/// When memory cannot be read (not Linux): assume this much.
+const FALLBACK_MEMORY: u64 = 8 << 30;
+
+/// Elements expected from a tree of `leaves` leaf cells in `dim` dimensions (an upper
+/// estimate, see [`ELEMENTS_PER_LEAF_2D`]).
+pub fn elements_for_leaves(dim: usize, leaves: u64) -> u64 {
+    let per_leaf = if dim == 2 {
+        ELEMENTS_PER_LEAF_2D
+    } else {
+        ELEMENTS_PER_LEAF_3D
+    };
+    leaves.saturating_mul(per_leaf)
+}
+
+/// The fewest leaves a tree refined everywhere to `min_level` has.
+pub fn leaves_at_level(dim: usize, level: u8) -> u64 {
+    1u64.checked_shl(dim as u32 * level as u32)
+        .unwrap_or(u64::MAX)
+}
+
+/// Refuses `estimate` elements when they are more than `max_elements`.
+pub fn check(estimate: u64, max_elements: usize, what: &str) -> Result<()> {
+    if estimate <= max_elements as u64 {
+        return Ok(());
+    }
+    Err(Error::TooLarge(format!(
+        "{what} would make about {estimate} elements, more than the limit of {max_elements} \
+         (--max-elements; the default fits the memory available); lower --max-level or \
+         --min-level, or raise --max-elements"
+    )))
+}
+
+/// The default element limit: the memory a run may use (see [`memory_budget`]) divided by
+/// [`BYTES_PER_ELEMENT`]. Read once per process.
+pub fn default_max_elements() -> usize {
+    static DEFAULT: OnceLock<usize> = OnceLock::new();
+    *DEFAULT
+        .get_or_init(|| usize::try_from(memory_budget() / BYTES_PER_ELEMENT).unwrap_or(usize::MAX))
+}
+
+/// Bytes a run may use: the smaller of the memory available (`MemAvailable` of
+/// `/proc/meminfo`) and half the address-space limit (`ulimit -v`; virtual space also holds
+/// thread stacks and allocator arenas that never become resident).
+pub fn memory_budget() -> u64 {
+    let available = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|text| meminfo_available(&text))
+        .unwrap_or(FALLBACK_MEMORY);
+    let address_space = std::fs::read_to_string("/proc/self/limits")
+        .ok()
+        .and_then(|text| address_space_limit(&text))
+        .map_or(u64::MAX, |limit| limit / 2);
+    available.min(address_space)
+}
+
+/// `MemAvailable` of `/proc/meminfo`, in bytes.
+fn meminfo_available(text: &str) -> Option<u64> {
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// The soft "Max address space" of `/proc/self/limits`, in bytes; `None` when unlimited.
+fn address_space_limit(text: &str) -> Option<u64> {
+    let line = text.lines().find(|l| l.starts_with("Max address space"))?;
+    line.split_whitespace().nth(3)?.parse().ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_the_proc_files() {
+        let meminfo = "MemTotal:       24000000 kB\nMemAvailable:   20000000 kB\n";
+        assert_eq!(meminfo_available(meminfo), Some(20_000_000 * 1024));
+        let limits = "Limit                     Soft Limit           Hard Limit           Units     \n\
+                      Max address space         4294967296           unlimited            bytes     \n";
+        assert_eq!(address_space_limit(limits), Some(4294967296));
+        let unlimited =
+            "Max address space         unlimited            unlimited            bytes\n";
+        assert_eq!(address_space_limit(unlimited), None);
+        assert!(default_max_elements() > 0);
+    }
+
+    #[test]
+    fn min_level_alone_is_refused_before_any_work() {
+        let leaves = leaves_at_level(2, 14);
+        assert_eq!(leaves, 1 << 28);
+        let error = check(elements_for_leaves(2, leaves), 1_000_000, "min-level 14").unwrap_err();
+        let message = error.to_string();
+        assert!(message.contains("--max-elements") && message.contains(&(4u64 << 28).to_string()));
+        assert!(check(100, 100, "x").is_ok());
+        assert_eq!(leaves_at_level(3, 30), u64::MAX);
+    }
+
+    /// Leaves of the final tree times the per-leaf bound is at least the elements made (both
+    /// regions), on curves and surfaces of different kinds; prints the measured ratios.
+    #[test]
+    fn estimate_bounds_the_element_count() {
+        use crate::components::Cell;
+        use crate::{Options, RegionSelection, shapes};
+        use glam::{DVec2, DVec3};
+        let leaves = |p: &mut crate::Pipeline| {
+            let world = p.world_mut();
+            world.query::<&Cell>().iter(world).count() as u64
+        };
+        let cases_2d = [
+            (vec![shapes::circle(DVec2::ZERO, 1.0)], 10),
+            (vec![shapes::circle(DVec2::ZERO, 1.0)], 13),
+            (shapes::annulus(1.0, 0.5), 10),
+            (vec![shapes::flower(0.3, 5.0)], 12),
+            (shapes::two_circles(0.02), 10),
+        ];
+        for (contours, max_level) in cases_2d {
+            let options = Options {
+                region: RegionSelection::Both,
+                max_level,
+                ..Options::default()
+            };
+            let curve = crate::tri::curve_from_contours(&contours, &options).unwrap();
+            let mut pipeline = crate::tri::pipeline(curve, &options).unwrap();
+            let result = crate::mesher::run::<3>(&mut pipeline, &options);
+            result.check().assert_valid();
+            let (elements, leaves) = (result.mesh.elements.len() as u64, leaves(&mut pipeline));
+            eprintln!(
+                "2D level {max_level}: {:.2} elements per leaf",
+                elements as f64 / leaves as f64
+            );
+            assert!(elements_for_leaves(2, leaves) >= elements);
+        }
+        let surface = crate::geometry::surface::shapes::icosphere(3, DVec3::ZERO, 1.0);
+        for max_level in [5, 6] {
+            let options = Options {
+                region: RegionSelection::Both,
+                max_level,
+                ..Options::default_3d()
+            };
+            let solid = crate::tet::solid_from_surface(&surface).unwrap();
+            let mut pipeline = crate::tet::pipeline(solid, &options).unwrap();
+            let result = crate::mesher::run::<4>(&mut pipeline, &options);
+            result.check().assert_valid();
+            let (elements, leaves) = (result.mesh.elements.len() as u64, leaves(&mut pipeline));
+            eprintln!(
+                "3D level {max_level}: {:.2} elements per leaf",
+                elements as f64 / leaves as f64
+            );
+            assert!(elements_for_leaves(3, leaves) >= elements);
+        }
+    }
+}

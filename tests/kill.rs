@@ -1,0 +1,126 @@
+//! Kill safety (issue 13 item 5): `dcmesh` killed with SIGKILL while it writes its output
+//! leaves the earlier output intact and no temporary file. What makes this hold is described
+//! at `dcmesh::io::write_atomic`. Linux only: the test watches `/proc/PID/fd` to kill the
+//! process while the output file is open.
+#![cfg(target_os = "linux")]
+
+use std::collections::BTreeSet;
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_dcmesh");
+
+const CIRCLE: &str =
+    r#"<svg xmlns="http://www.w3.org/2000/svg"><circle cx="50" cy="50" r="40"/></svg>"#;
+
+fn files_in(dir: &Path) -> BTreeSet<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect()
+}
+
+/// True when process `pid` has a file open in `dir` other than `except`: the output being
+/// written (unnamed, shown as `dir/#INODE (deleted)`, or a named temporary file).
+fn writes_into(pid: u32, dir: &Path, except: &Path) -> bool {
+    let Ok(fds) = std::fs::read_dir(format!("/proc/{pid}/fd")) else {
+        return false;
+    };
+    fds.flatten().any(|fd| {
+        std::fs::read_link(fd.path())
+            .is_ok_and(|target| target.starts_with(dir) && target != except)
+    })
+}
+
+#[test]
+fn sigkill_while_writing_keeps_the_earlier_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let dir_path = dir.path().canonicalize().unwrap();
+    let input = dir_path.join("circle.svg");
+    std::fs::write(&input, CIRCLE).unwrap();
+    let output = dir_path.join("out.msh");
+    let first = Command::new(BIN)
+        .args([
+            "tri",
+            input.to_str().unwrap(),
+            "-o",
+            output.to_str().unwrap(),
+            "-q",
+        ])
+        .status()
+        .unwrap();
+    assert!(first.success());
+    let earlier = std::fs::read(&output).unwrap();
+    let files = files_in(&dir_path);
+
+    // A fine mesh, whose ASCII output takes a while to write.
+    let mut child = Command::new(BIN)
+        .args([
+            "tri",
+            input.to_str().unwrap(),
+            "-o",
+            output.to_str().unwrap(),
+        ])
+        .args([
+            "--max-level",
+            "13",
+            "--tolerance",
+            "1e-5",
+            "--no-quality",
+            "-q",
+        ])
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let mut caught = false;
+    while start.elapsed() < Duration::from_secs(300) {
+        if writes_into(child.id(), &dir_path, &input) {
+            child.kill().unwrap();
+            caught = true;
+            break;
+        }
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    let status = child.wait().unwrap();
+    assert!(
+        caught,
+        "the run ended ({status:?}) before it was seen writing: make its output larger"
+    );
+    assert_eq!(
+        std::fs::read(&output).unwrap(),
+        earlier,
+        "the earlier output changed"
+    );
+    assert_eq!(files_in(&dir_path), files, "a file was left behind");
+}
+
+#[test]
+fn a_temporary_file_left_by_a_dead_process_is_removed_by_the_next_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("circle.svg");
+    std::fs::write(&input, CIRCLE).unwrap();
+    let output = dir.path().join("out.vtu");
+    // The name a run with an impossible pid would have used.
+    let stale = dir.path().join(".out.vtu.4294967295.tmp");
+    std::fs::write(&stale, "half a mesh").unwrap();
+    let status = Command::new(BIN)
+        .args([
+            "tri",
+            input.to_str().unwrap(),
+            "-o",
+            output.to_str().unwrap(),
+            "-q",
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(!stale.exists());
+    assert_eq!(
+        files_in(dir.path()),
+        BTreeSet::from(["circle.svg".to_string(), "out.vtu".to_string()])
+    );
+}
