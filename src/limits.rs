@@ -10,21 +10,48 @@
 
 use std::sync::OnceLock;
 
+use bevy_ecs::prelude::*;
+
 use crate::error::{Error, Result};
+use crate::resources::{CellIndex, Domain, Settings};
 
-/// Upper bound of elements per leaf cell in 2D. Measured: 1.3 to 2.4 on the test shapes
-/// (`tests::estimate_bounds_the_element_count`); each leaf side carries at most two sub-sides
-/// under 2:1 balance, each giving one triangle per side of it, so 8 is a hard ceiling short of
-/// extra minimizers. Rounded up from the measurements for margin.
-pub const ELEMENTS_PER_LEAF_2D: u64 = 4;
+/// Left by the refine stage when splitting the next level would pass the element limit: the
+/// message of the refusal, which the mesher returns.
+#[derive(Resource, Debug)]
+pub struct SizeRefused(pub String);
 
-/// The same in 3D. Measured: 4 to 7 on the test shapes.
+/// True (and [`SizeRefused`] inserted) when splitting `count` more leaves would make the tree
+/// estimated to pass `Options::max_elements`.
+pub fn refuse_split(world: &mut World, count: usize) -> bool {
+    let dim = world.resource::<Domain>().dim;
+    let leaves = world.resource::<CellIndex>().0.len() as u64;
+    let after = leaves.saturating_add((count as u64).saturating_mul((1 << dim) - 1));
+    let max = world.resource::<Settings>().0.max_elements;
+    match check(elements_for_leaves(dim, after), max, "refining the tree") {
+        Ok(()) => false,
+        Err(error) => {
+            world.insert_resource(SizeRefused(error.to_string()));
+            true
+        }
+    }
+}
+
+/// Upper bound of elements per leaf cell in 2D: a leaf side carries at most two grid edges
+/// under 2:1 balance, each giving one triangle with the leaf's minimizer, so 8 short of
+/// extra minimizers. Measured: 2.3 to 4.4 with both regions
+/// (`tests::estimate_bounds_the_element_count`).
+pub const ELEMENTS_PER_LEAF_2D: u64 = 8;
+
+/// The same in 3D, measured (the same test): about 6 with both regions on a sphere; twice
+/// that for margin.
 pub const ELEMENTS_PER_LEAF_3D: u64 = 12;
 
-/// Peak memory of a run per element it makes, in bytes, rounded up from peak resident sizes:
-/// 2D about 1.1 kB per triangle, 3D about 2.2 kB per tetrahedron (circle at level 14 and
-/// sphere at level 7, `/usr/bin/time -v`); the worse of the two with a factor 1.5.
-pub const BYTES_PER_ELEMENT: u64 = 3_500;
+/// Peak memory of a run per element it makes, in bytes, rounded up from peak resident sizes
+/// (`/usr/bin/time -v`): a circle at min-level 8, 80 MB for about 200k triangles (400 B); a
+/// sphere at level 7, 397 MB for 1.2M tets (330 B); the bunny benchmark, 546 B per tet at
+/// level 6. Rounded up to 1 kB; with the per-leaf bounds above the estimate is well above
+/// what runs use.
+pub const BYTES_PER_ELEMENT: u64 = 1_000;
 
 /// When memory cannot be read (not Linux): assume this much.
 const FALLBACK_MEMORY: u64 = 8 << 30;
@@ -122,6 +149,27 @@ mod tests {
         assert_eq!(leaves_at_level(3, 30), u64::MAX);
     }
 
+    /// A deep max-level with a small limit is stopped inside refine, before the level that
+    /// would pass it, with the estimate in the message.
+    #[test]
+    fn refinement_stops_at_the_limit() {
+        let options = crate::Options {
+            max_level: 14,
+            tolerance: 1e-6,
+            max_elements: 20_000,
+            ..crate::Options::default()
+        };
+        let contours = [crate::shapes::circle(glam::DVec2::ZERO, 1.0)];
+        let message = crate::tri::mesh_contours(&contours, &options)
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(
+            message.contains("refining the tree") && message.contains("20000"),
+            "{message}"
+        );
+    }
+
     /// Leaves of the final tree times the per-leaf bound is at least the elements made (both
     /// regions), on curves and surfaces of different kinds; prints the measured ratios.
     #[test]
@@ -148,7 +196,7 @@ mod tests {
             };
             let curve = crate::tri::curve_from_contours(&contours, &options).unwrap();
             let mut pipeline = crate::tri::pipeline(curve, &options).unwrap();
-            let result = crate::mesher::run::<3>(&mut pipeline, &options);
+            let result = crate::mesher::run::<3>(&mut pipeline, &options).unwrap();
             result.check().assert_valid();
             let (elements, leaves) = (result.mesh.elements.len() as u64, leaves(&mut pipeline));
             eprintln!(
@@ -166,7 +214,7 @@ mod tests {
             };
             let solid = crate::tet::solid_from_surface(&surface).unwrap();
             let mut pipeline = crate::tet::pipeline(solid, &options).unwrap();
-            let result = crate::mesher::run::<4>(&mut pipeline, &options);
+            let result = crate::mesher::run::<4>(&mut pipeline, &options).unwrap();
             result.check().assert_valid();
             let (elements, leaves) = (result.mesh.elements.len() as u64, leaves(&mut pipeline));
             eprintln!(

@@ -8,9 +8,9 @@ use crate::components::{Cell, CellKey, GridPoint, Minimizer, VertexId};
 use crate::error::{Error, Result};
 use crate::mesh::Mesh;
 use crate::options::Options;
-use crate::pipeline::Pipeline;
+use crate::pipeline::{Pipeline, Stage};
 use crate::report::MeshResult;
-use crate::resources::{Domain, InputBoundary, MeshOutput, RefineRequests};
+use crate::resources::{CellIndex, Domain, InputBoundary, MeshOutput, RefineRequests, Settings};
 use crate::systems::quality::QualityOutcome;
 
 /// How many times the 2D pipeline reruns to refine cells where it could not build valid
@@ -29,17 +29,18 @@ pub const REPAIR_EXTRA_LEVELS_3D: u8 = 3;
 
 /// Runs the pipeline; where a cell's minimizer could not be placed inside it, or an element
 /// comes out inverted, refines those cells and runs again (at most `rounds` times).
-/// Returns the elements of both regions.
+/// Returns the elements of both regions, or the refusal of a run too large for
+/// `Options::max_elements` (see [`crate::limits`]).
 ///
 /// In 3D the repair stops early when a round leaves more than twice the fewest cells to refine
 /// so far, and
 /// never refines a cell more than [`REPAIR_EXTRA_LEVELS_3D`] below `--max-level`: input that
 /// intersects itself (overlapping components) has bad tets all along the intersection, and
 /// refining them without these limits was measured to take minutes and gigabytes.
-pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline, rounds: usize) -> Mesh<N> {
+pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline, rounds: usize) -> Result<Mesh<N>> {
     let mut fewest = usize::MAX / 2;
     for round in 0..=rounds {
-        pipeline.run();
+        run_within_limits(pipeline)?;
         let mut bad = cells_of_inverted_elements::<N>(pipeline.world_mut());
         let world = pipeline.world_mut();
         // In 3D a valid mesh is kept as it is: the minimize stage's requests (a minimizer that
@@ -61,7 +62,31 @@ pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline, rounds: usize) -
         }
         pipeline.rewind();
     }
-    std::mem::take(&mut pipeline.world_mut().resource_mut::<MeshOutput<N>>().0)
+    Ok(std::mem::take(
+        &mut pipeline.world_mut().resource_mut::<MeshOutput<N>>().0,
+    ))
+}
+
+/// Runs the remaining stages, but stops with the refusal when refine found the next level
+/// too large, or when the balanced tree is estimated to make more elements than allowed
+/// (before adjust, minimize and connect allocate per grid point, minimizer and element).
+fn run_within_limits(pipeline: &mut Pipeline) -> Result<()> {
+    while let Some(stage) = pipeline.step() {
+        let world = pipeline.world_mut();
+        if let Some(refused) = world.remove_resource::<crate::limits::SizeRefused>() {
+            return Err(crate::Error::TooLarge(refused.0));
+        }
+        if stage == Stage::Balance {
+            let leaves = world.resource::<CellIndex>().0.len() as u64;
+            let dim = world.resource::<Domain>().dim;
+            crate::limits::check(
+                crate::limits::elements_for_leaves(dim, leaves),
+                world.resource::<Settings>().0.max_elements,
+                "the refined tree",
+            )?;
+        }
+    }
+    Ok(())
 }
 
 /// Cells owning a minimizer of an element with non-positive measure, or of an element around
@@ -98,13 +123,13 @@ fn cells_of_inverted_elements<const N: usize>(world: &mut World) -> Vec<CellKey>
 }
 
 /// Runs with repair and packs the selected region(s) with timings and the quality outcome.
-pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> MeshResult<N> {
+pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Result<MeshResult<N>> {
     let rounds = if N == 3 {
         REPAIR_ROUNDS_2D
     } else {
         REPAIR_ROUNDS_3D
     };
-    let mesh = run_with_repair::<N>(pipeline, rounds);
+    let mesh = run_with_repair::<N>(pipeline, rounds)?;
     let region = options.region;
     let world = pipeline.world();
     let input = world.resource::<InputBoundary>().0.clone();
@@ -112,14 +137,14 @@ pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> MeshRe
     let mut mesh = mesh.filter(|r| region.keeps(r));
     let eps = 1e-9 * (root_box.1 - root_box.0).length();
     mesh.find_boundary(root_box, eps, input.as_ref());
-    MeshResult {
+    Ok(MeshResult {
         mesh,
         boundary: input,
         root_box,
         stages: pipeline.stage_seconds(),
         quality: world.get_resource::<QualityOutcome>().copied(),
         extra_minimizers: extra_minimizer_count(world),
-    }
+    })
 }
 
 /// `result` when it passes its invariant check, else [`Error::InvalidMesh`] with the problems:

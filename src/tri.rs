@@ -141,5 +141,5 @@ pub fn mesh_curve(curve: Curve, options: &Options) -> Result<MeshResult<3>> {
 /// [`mesh_curve`] without the final check.
 pub fn mesh_curve_unchecked(curve: Curve, options: &Options) -> Result<MeshResult<3>> {
     let mut pipeline = pipeline(curve, options)?;
-    Ok(crate::mesher::run::<3>(&mut pipeline, options))
+    crate::mesher::run::<3>(&mut pipeline, options)
 }

@@ -54,7 +54,7 @@ fn sigkill_while_writing_keeps_the_earlier_output() {
     let earlier = std::fs::read(&output).unwrap();
     let files = files_in(&dir_path);
 
-    // A fine mesh, whose ASCII output takes a while to write.
+    // About 90k triangles, whose ASCII output (3.5 MB) takes a while to write.
     let mut child = Command::new(BIN)
         .args([
             "tri",

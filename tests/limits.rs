@@ -86,6 +86,20 @@ fn deep_levels_in_3d_are_refused_under_ulimit() {
     let (i, o) = (input.to_str().unwrap(), output.to_str().unwrap());
     let min_level = ["tet", i, "-o", o, "--min-level", "9", "--max-level", "10"];
     assert_refused(&run_limited(&min_level), "sphere.obj", &output);
+    // A deep max-level is stopped inside refinement, before the level that passes the limit.
+    let max_level = [
+        "tet",
+        i,
+        "-o",
+        o,
+        "--max-level",
+        "11",
+        "--tolerance",
+        "1e-6",
+    ];
+    let out = run_limited(&max_level);
+    assert_refused(&out, "sphere.obj", &output);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("refining the tree"));
 }
 
 #[test]
@@ -117,4 +131,46 @@ fn an_explicit_limit_refuses_an_ordinary_run() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(output.exists());
+}
+
+#[test]
+fn a_failed_allocation_is_a_clean_message() {
+    // An explicit limit far above what 300 MB of address space holds: the allocator's
+    // fallback message, not Rust's abort.
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("circle.svg");
+    std::fs::write(&input, CIRCLE).unwrap();
+    let output = dir.path().join("out.vtu");
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(r#"ulimit -v 300000 && exec "$@""#)
+        .arg("sh")
+        .arg(BIN)
+        .args([
+            "tri",
+            input.to_str().unwrap(),
+            "-o",
+            output.to_str().unwrap(),
+        ])
+        .args([
+            "--min-level",
+            "10",
+            "--max-elements",
+            "100000000",
+            "--threads",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{:?}: {stderr}", out.status);
+    assert!(
+        stderr.contains("out of memory") && stderr.contains("--max-elements"),
+        "{stderr}"
+    );
+    assert!(
+        !stderr.contains("memory allocation of") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
+    assert!(!output.exists());
 }

@@ -516,7 +516,7 @@ fn replaced_minimize_stage_runs_in_its_place() {
     pipeline.rewind();
     // The repair loop of `mesh_contours`: runs the rest, reruns where elements came out
     // inverted.
-    let result = dcmesh::mesher::run::<3>(&mut pipeline, &options);
+    let result = dcmesh::mesher::run::<3>(&mut pipeline, &options).unwrap();
     let calls = pipeline.world().resource::<MinimizeCalls>().0;
     let minimize_runs = pipeline
         .timings()
@@ -540,7 +540,7 @@ fn noop_quality_stage_leaves_a_valid_mesh() {
     let curve = tri::curve_from_contours(&contours, &options).unwrap();
     let mut pipeline = tri::pipeline(curve, &options).unwrap();
     pipeline.set_stage(Stage::Quality, || {});
-    let result = dcmesh::mesher::run::<3>(&mut pipeline, &options);
+    let result = dcmesh::mesher::run::<3>(&mut pipeline, &options).unwrap();
     assert!(
         result.quality.is_none(),
         "the no-op quality stage wrote an outcome"

@@ -45,7 +45,7 @@ fn main() {
         })
         .collect();
     let mut p = tri::pipeline(curve, &options).unwrap();
-    let mesh = mesher::run_with_repair::<3>(&mut p, mesher::REPAIR_ROUNDS_2D);
+    let mesh = mesher::run_with_repair::<3>(&mut p, mesher::REPAIR_ROUNDS_2D).unwrap();
     let world = p.world_mut();
     let mut kinds = std::collections::HashMap::new();
     let mut q = world.query::<(&VertexId, &Sign, &GridSize)>();

@@ -66,7 +66,7 @@ fn main() {
             };
             let curve_seconds = start.elapsed().as_secs_f64();
             let mut pipeline = tri::pipeline(curve, &options).unwrap();
-            let r = mesher::run::<3>(&mut pipeline, &options);
+            let r = mesher::run::<3>(&mut pipeline, &options).unwrap();
             rounds = pipeline.timings().len() / Stage::ALL.len();
             let total = start.elapsed().as_secs_f64();
             if best.as_ref().is_none_or(|b| total < b.0) {

@@ -1,12 +1,62 @@
 //! The `dcmesh` command line: `dcmesh tri` for closed curves, `dcmesh tet` for closed surfaces,
 //! `dcmesh check` for any triangle or tetrahedral mesh.
 
+use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use dcmesh::options::FillRule;
 use dcmesh::{Error, InsideTest, MeshResult, Options, RegionSelection};
+
+/// The system allocator, except that a failed allocation ends the run with one line naming
+/// `--max-elements` instead of Rust's abort and trace. The estimate of `dcmesh::limits` is
+/// meant to refuse such runs first; this is what is left where it falls short (or where an
+/// explicit `--max-elements` was too high). Nothing here uses fallible allocation
+/// (`try_reserve`), which this would turn into the same exit.
+struct Allocator;
+
+#[global_allocator]
+static ALLOCATOR: Allocator = Allocator;
+
+// SAFETY: every call is forwarded to `System` with the caller's arguments unchanged.
+unsafe impl GlobalAlloc for Allocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        succeeded(unsafe { System.alloc(layout) }, layout.size())
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        succeeded(unsafe { System.alloc_zeroed(layout) }, layout.size())
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        succeeded(unsafe { System.realloc(ptr, layout, new_size) }, new_size)
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+/// `ptr`, unless it is null: then the message, and exit 1 without running anything that could
+/// allocate (an output being written is an unnamed file, which the kernel drops).
+fn succeeded(ptr: *mut u8, bytes: usize) -> *mut u8 {
+    if ptr.is_null() {
+        use std::io::Write;
+        let mut buffer = [0u8; 200];
+        let mut rest = &mut buffer[..];
+        let _ = writeln!(
+            rest,
+            "dcmesh: error: out of memory ({bytes} bytes more could not be had); \
+             lower --max-elements or --max-level"
+        );
+        let len = 200 - rest.len();
+        let _ = std::io::stderr().write_all(&buffer[..len]);
+        // SAFETY: ends the process; no Rust state is used afterwards.
+        unsafe { libc::_exit(1) }
+    }
+    ptr
+}
 
 #[derive(Parser)]
 #[command(
@@ -98,7 +148,7 @@ struct Common {
     #[arg(long, default_value = "strict")]
     inside: InsideTest,
     /// Refuse runs estimated to make more elements than this (default: what fits the memory
-    /// available, or half the `ulimit -v` address space, at about 3.5 kB per element).
+    /// available, or half the `ulimit -v` address space, at 1 kB per element).
     #[arg(long)]
     max_elements: Option<usize>,
     /// 2D: refuse outlines that touch or cross themselves instead of repairing them.

@@ -114,6 +114,8 @@ pub fn primitives_in(
 
 /// Splits, level after level, every leaf for which `crowded` says so; `crowded` sees the
 /// cell's key and boundary primitives. Leaves listed in [`RefineRequests`] are split first.
+/// Stops, leaving [`crate::limits::SizeRefused`], before a level that would pass the element
+/// limit.
 pub fn refine_with(world: &mut World, crowded: impl Fn(CellKey, &[u32]) -> bool + Sync) {
     ensure_root(world);
     let requests = std::mem::take(&mut world.resource_mut::<RefineRequests>().0);
@@ -125,6 +127,9 @@ pub fn refine_with(world: &mut World, crowded: impl Fn(CellKey, &[u32]) -> bool 
             .collect();
         entities.sort_unstable();
         entities.dedup();
+        if crate::limits::refuse_split(world, entities.len()) {
+            return;
+        }
         split_leaves(world, &entities);
     }
     let mut frontier: Vec<(Entity, CellKey)> = {
@@ -143,6 +148,9 @@ pub fn refine_with(world: &mut World, crowded: impl Fn(CellKey, &[u32]) -> bool 
                 .map(|&(e, _)| e)
                 .collect()
         };
+        if crate::limits::refuse_split(world, to_split.len()) {
+            return;
+        }
         frontier = split_leaves(world, &to_split);
     }
 }
