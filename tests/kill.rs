@@ -14,6 +14,21 @@ const BIN: &str = env!("CARGO_BIN_EXE_dcmesh");
 const CIRCLE: &str =
     r#"<svg xmlns="http://www.w3.org/2000/svg"><circle cx="50" cy="50" r="40"/></svg>"#;
 
+/// `dcmesh tri INPUT -o OUTPUT -q EXTRA...`, not yet started.
+fn tri(input: &Path, output: &Path, extra: &[&str]) -> Command {
+    let mut command = Command::new(BIN);
+    command
+        .args([
+            "tri",
+            input.to_str().unwrap(),
+            "-o",
+            output.to_str().unwrap(),
+            "-q",
+        ])
+        .args(extra);
+    command
+}
+
 fn files_in(dir: &Path) -> BTreeSet<String> {
     std::fs::read_dir(dir)
         .unwrap()
@@ -40,36 +55,13 @@ fn sigkill_while_writing_keeps_the_earlier_output() {
     let input = dir_path.join("circle.svg");
     std::fs::write(&input, CIRCLE).unwrap();
     let output = dir_path.join("out.msh");
-    let first = Command::new(BIN)
-        .args([
-            "tri",
-            input.to_str().unwrap(),
-            "-o",
-            output.to_str().unwrap(),
-            "-q",
-        ])
-        .status()
-        .unwrap();
+    let first = tri(&input, &output, &[]).status().unwrap();
     assert!(first.success());
     let earlier = std::fs::read(&output).unwrap();
     let files = files_in(&dir_path);
 
     // About 90k triangles, whose ASCII output (3.5 MB) takes a while to write.
-    let mut child = Command::new(BIN)
-        .args([
-            "tri",
-            input.to_str().unwrap(),
-            "-o",
-            output.to_str().unwrap(),
-        ])
-        .args([
-            "--max-level",
-            "13",
-            "--tolerance",
-            "1e-5",
-            "--no-quality",
-            "-q",
-        ])
+    let mut child = tri(&input, &output, &["--min-level", "8", "--no-quality"])
         .spawn()
         .unwrap();
     let start = Instant::now();
@@ -107,16 +99,7 @@ fn a_temporary_file_left_by_a_dead_process_is_removed_by_the_next_run() {
     // The name a run with an impossible pid would have used.
     let stale = dir.path().join(".out.vtu.4294967295.tmp");
     std::fs::write(&stale, "half a mesh").unwrap();
-    let status = Command::new(BIN)
-        .args([
-            "tri",
-            input.to_str().unwrap(),
-            "-o",
-            output.to_str().unwrap(),
-            "-q",
-        ])
-        .status()
-        .unwrap();
+    let status = tri(&input, &output, &[]).status().unwrap();
     assert!(status.success());
     assert!(!stale.exists());
     assert_eq!(

@@ -233,10 +233,7 @@ fn run(args: &Common, dimension: usize) -> Result<(), String> {
             eprintln!(
                 "dcmesh: warning: {}: repaired the outlines by the {} rule: {summary}",
                 args.input.display(),
-                serde_json::to_value(options.fill)
-                    .unwrap()
-                    .as_str()
-                    .unwrap_or("")
+                option_name(options.fill)
             );
         }
         let result =
@@ -251,6 +248,14 @@ fn run(args: &Common, dimension: usize) -> Result<(), String> {
     }
 }
 
+/// How an option value is spelled on the command line (its serde name).
+fn option_name(value: impl serde::Serialize) -> String {
+    serde_json::to_value(value)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_owned))
+        .unwrap_or_default()
+}
+
 fn finish<const N: usize>(
     args: &Common,
     options: &Options,
@@ -262,10 +267,7 @@ fn finish<const N: usize>(
         return Err(format!(
             "{}: the {} region has no elements",
             args.input.display(),
-            serde_json::to_value(options.region)
-                .unwrap()
-                .as_str()
-                .unwrap_or("selected")
+            option_name(options.region)
         ));
     }
     // Meshed unchecked: the report's check is the one check of the run.

@@ -29,6 +29,7 @@ pub fn read(path: &Path) -> Result<Surface> {
 }
 
 fn read_bytes(path: &Path, bytes: &[u8]) -> Result<Surface, String> {
+    check_position_accessors(bytes)?;
     let gltf = match gltf::Gltf::from_slice(bytes) {
         Ok(gltf) => gltf,
         // Tolerate the one rule that exporters often break: POSITION accessors without
@@ -96,6 +97,45 @@ fn read_bytes(path: &Path, bytes: &[u8]) -> Result<Surface, String> {
         }
     }
     Ok(surface)
+}
+
+/// Refuses a POSITION attribute naming an accessor that does not exist: the validation of
+/// gltf-json 1.4 indexes it unchecked and panics (found by the `gltf` fuzz target,
+/// `tests/data/fuzz/gltf/`). Input that does not parse is left to the reader's own message.
+fn check_position_accessors(bytes: &[u8]) -> Result<(), String> {
+    use gltf::json::mesh::Semantic;
+    use gltf::json::validation::Checked;
+    let glb;
+    let json: &[u8] = if bytes.starts_with(b"glTF") {
+        match gltf::Glb::from_slice(bytes) {
+            Ok(parsed) => {
+                glb = parsed;
+                &glb.json
+            }
+            Err(_) => return Ok(()),
+        }
+    } else {
+        bytes
+    };
+    let Ok(root) = gltf::json::Root::from_slice(json) else {
+        return Ok(());
+    };
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let position = primitive
+                .attributes
+                .get(&Checked::Valid(Semantic::Positions));
+            if let Some(index) = position.filter(|i| i.value() >= root.accessors.len()) {
+                return Err(format!(
+                    "not a valid glTF file: mesh {m} primitive {p}: POSITION names accessor {}, \
+                     but there are {} accessors",
+                    index.value(),
+                    root.accessors.len()
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn local_matrix(node: &gltf::Node) -> DMat4 {
