@@ -38,13 +38,13 @@ pub fn refuse_split(world: &mut World, count: usize) -> bool {
 
 /// Upper bound of elements per leaf cell in 2D: a leaf side carries at most two grid edges
 /// under 2:1 balance, each giving one triangle with the leaf's minimizer, so 8 short of
-/// extra minimizers. Measured: 2.3 to 4.4 with both regions
+/// extra minimizers. Measured: 4.4 to 4.5 with both regions
 /// (`tests::estimate_bounds_the_element_count`).
 pub const ELEMENTS_PER_LEAF_2D: u64 = 8;
 
-/// The same in 3D, measured (the same test): about 6 with both regions on a sphere; twice
-/// that for margin.
-pub const ELEMENTS_PER_LEAF_3D: u64 = 12;
+/// The same in 3D, measured (the same test): 13.4 with both regions on a sphere at level 5;
+/// 24 for margin.
+pub const ELEMENTS_PER_LEAF_3D: u64 = 24;
 
 /// Peak memory of a run per element it makes, in bytes, rounded up from peak resident sizes
 /// (`/usr/bin/time -v`): a circle at min-level 8, 80 MB for about 200k triangles (400 B); a
@@ -144,7 +144,8 @@ mod tests {
         assert_eq!(leaves, 1 << 28);
         let error = check(elements_for_leaves(2, leaves), 1_000_000, "min-level 14").unwrap_err();
         let message = error.to_string();
-        assert!(message.contains("--max-elements") && message.contains(&(4u64 << 28).to_string()));
+        let estimate = elements_for_leaves(2, leaves).to_string();
+        assert!(message.contains("--max-elements") && message.contains(&estimate));
         assert!(check(100, 100, "x").is_ok());
         assert_eq!(leaves_at_level(3, 30), u64::MAX);
     }
