@@ -158,7 +158,7 @@ mod tests {
             max_level: 14,
             tolerance: 1e-6,
             max_elements: 20_000,
-            ..crate::Options::default()
+            ..crate::Options::tri()
         };
         let contours = [crate::shapes::circle(glam::DVec2::ZERO, 1.0)];
         let message = crate::tri::mesh_contours(&contours, &options)
@@ -193,7 +193,7 @@ mod tests {
             let options = Options {
                 region: RegionSelection::Both,
                 max_level,
-                ..Options::default()
+                ..Options::tri()
             };
             let curve = crate::tri::curve_from_contours(&contours, &options).unwrap();
             let mut pipeline = crate::tri::pipeline(curve, &options).unwrap();
@@ -211,7 +211,7 @@ mod tests {
             let options = Options {
                 region: RegionSelection::Both,
                 max_level,
-                ..Options::default_3d()
+                ..Options::tet()
             };
             let solid = crate::tet::solid_from_surface(&surface).unwrap();
             let mut pipeline = crate::tet::pipeline(solid, &options).unwrap();

@@ -39,7 +39,7 @@ fn inputs() -> Vec<(&'static str, Vec<Contour>)> {
 fn mesh(contours: &[Contour], options: &Options) -> (MeshResult<3>, MeshCheck, usize) {
     let curve = tri::curve_from_contours(contours, options).expect("valid input");
     let mut pipeline = tri::pipeline(curve, options).expect("valid options");
-    let result = mesher::run::<3>(&mut pipeline, options);
+    let result = mesher::run::<3>(&mut pipeline, options).expect("within the size limits");
     let runs = pipeline.timings().len() / Stage::ALL.len();
     let check = result.check();
     (result, check, runs)

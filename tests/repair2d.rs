@@ -44,7 +44,7 @@ fn contours(d: &str) -> Vec<dcmesh::Contour> {
 fn the_strict_reading_refuses_every_case() {
     let strict = Options {
         repair: false,
-        ..Options::default()
+        ..Options::tri()
     };
     for (name, d, _) in CASES {
         let error = tri::mesh_contours(&contours(d), &strict)
@@ -62,7 +62,7 @@ fn repaired_cases_mesh_validly_with_the_repaired_area() {
     for (name, d, area) in CASES {
         let options = Options {
             region: RegionSelection::Both,
-            ..Options::default()
+            ..Options::tri()
         };
         let (curve, summary) = tri::prepare_curve(&contours(d), &options).unwrap();
         let summary = summary.unwrap_or_else(|| panic!("{name}: no repair reported"));

@@ -236,9 +236,8 @@ fn run(args: &Common, dimension: usize) -> Result<(), String> {
                 option_name(options.fill)
             );
         }
-        let result =
-            dcmesh::tri::mesh_curve_unchecked(curve, &options)
-                .map_err(|e| show(e.in_file(&args.input)))?;
+        let result = dcmesh::tri::mesh_curve_unchecked(curve, &options)
+            .map_err(|e| show(e.in_file(&args.input)))?;
         finish(args, &options, &result, start, "triangles")
     } else {
         let surface = dcmesh::io::read_surface(&args.input).map_err(show)?;

@@ -52,12 +52,12 @@ pub fn mesh(data: &[u8]) -> Result<usize, String> {
     };
     match read(ext, file)? {
         Parsed::Contours(contours) => {
-            let result = crate::tri::mesh_contours(&contours, &small(Options::default()))
+            let result = crate::tri::mesh_contours(&contours, &small(Options::tri()))
                 .map_err(|e| e.to_string())?;
             Ok(result.report().elements)
         }
         Parsed::Surface(surface) => {
-            let result = crate::tet::mesh_surface(surface, &small(Options::default_3d()))
+            let result = crate::tet::mesh_surface(surface, &small(Options::tet()))
                 .map_err(|e| e.to_string())?;
             Ok(result.report().elements)
         }
