@@ -91,6 +91,8 @@ pub struct Mesh<const N: usize> {
     pub regions: Vec<Region>,
     /// Interface and box facets with their tags; empty until the mesher (or a reader) fills it.
     pub boundary: BoundaryFacets,
+    /// Material tags and names when they are not the two sides (`--regions nested`).
+    pub materials: Option<crate::regions::Materials>,
 }
 
 const _: () =
@@ -140,12 +142,20 @@ impl<const N: usize> Mesh<N> {
     }
 
     /// The tag of every element, in element order.
-    pub fn cell_tags(&self) -> impl ExactSizeIterator<Item = u32> + '_ {
-        self.regions.iter().map(|r| r.tag())
+    /// The materials' tags when set, else the side's.
+    pub fn cell_tags(&self) -> Box<dyn ExactSizeIterator<Item = u32> + '_> {
+        match &self.materials {
+            Some(m) => Box::new(m.tags.iter().copied()),
+            None => Box::new(self.regions.iter().map(|r| r.tag())),
+        }
     }
 
-    /// `(tag, name)` of the cell groups present, in tag order (`1 interior`, `2 exterior`).
+    /// `(tag, name)` of the cell groups present, in tag order (`1 interior`, `2 exterior`, or
+    /// the materials' under `--regions nested`).
     pub fn cell_groups(&self) -> Vec<(u32, String)> {
+        if let Some(materials) = &self.materials {
+            return materials.names.clone();
+        }
         let mut present: Vec<Region> = self.regions.clone();
         present.sort_unstable();
         present.dedup();
@@ -192,10 +202,16 @@ impl<const N: usize> Mesh<N> {
     /// The sub-mesh of the elements whose region passes `keep`, with unused vertices dropped.
     /// Boundary facets stay when all their vertices do.
     pub fn filter(&self, keep: impl Fn(Region) -> bool) -> Mesh<N> {
+        self.filter_elements(|e| keep(self.regions[e]))
+    }
+
+    /// The sub-mesh of the elements whose index passes `keep`, with unused vertices dropped.
+    pub fn filter_elements(&self, keep: impl Fn(usize) -> bool) -> Mesh<N> {
         let mut remap = vec![u32::MAX; self.vertices.len()];
         let mut out = Mesh::default();
-        for (element, &region) in self.elements.iter().zip(&self.regions) {
-            if !keep(region) {
+        let mut kept = Vec::new();
+        for (i, (element, &region)) in self.elements.iter().zip(&self.regions).enumerate() {
+            if !keep(i) {
                 continue;
             }
             let mut new_element = [0u32; N];
@@ -208,7 +224,9 @@ impl<const N: usize> Mesh<N> {
             }
             out.elements.push(new_element);
             out.regions.push(region);
+            kept.push(i);
         }
+        out.materials = self.materials.as_ref().map(|m| m.select(&kept));
         out.boundary.names = self.boundary.names.clone();
         for (facet, tag) in self.facets() {
             if facet.iter().all(|&v| remap[v as usize] != u32::MAX) {
@@ -236,16 +254,49 @@ impl<const N: usize> Mesh<N> {
                     || points.iter().all(|p| (p[a] - hi[a]).abs() <= eps)
             })
         };
-        let mut regions = self.regions.clone();
-        regions.sort_unstable();
-        regions.dedup();
+        // The boundary of each cell group, lowest tag first: interfaces between two groups
+        // come out once, oriented outward from the lower tag.
+        let sides: Vec<Vec<Vec<u32>>> = match &self.materials {
+            None => {
+                let mut regions = self.regions.clone();
+                regions.sort_unstable();
+                regions.dedup();
+                regions
+                    .into_iter()
+                    .map(|r| crate::check::region_boundary(self, r))
+                    .collect()
+            }
+            Some(materials) => materials
+                .names
+                .iter()
+                .map(|(tag, _)| {
+                    let group = Mesh::<N> {
+                        vertices: self.vertices.clone(),
+                        elements: self.elements.clone(),
+                        regions: materials
+                            .tags
+                            .iter()
+                            .map(|t| {
+                                if t == tag {
+                                    Region::Interior
+                                } else {
+                                    Region::Exterior
+                                }
+                            })
+                            .collect(),
+                        ..Mesh::default()
+                    };
+                    crate::check::region_boundary(&group, Region::Interior)
+                })
+                .collect(),
+        };
         let mut seen: FxHashSet<Vec<u32>> = FxHashSet::default();
         let mut facets = BoundaryFacets {
             names,
             ..BoundaryFacets::default()
         };
-        for region in regions {
-            for facet in crate::check::region_boundary(self, region) {
+        for side in sides {
+            for facet in side {
                 let tag = if on_box(&facet) {
                     box_tag
                 } else {

@@ -2,13 +2,15 @@
 //! elements and run again, then keep the selected region(s).
 
 use bevy_ecs::prelude::*;
+use glam::DVec3;
 
 use crate::check::signed_measure;
 use crate::components::{Cell, CellKey, GridPoint, Minimizer, VertexId};
 use crate::error::{Error, Result};
-use crate::mesh::Mesh;
-use crate::options::Options;
+use crate::mesh::{Mesh, Region};
+use crate::options::{Options, RegionMode, RegionSelection};
 use crate::pipeline::{Pipeline, Stage};
+use crate::regions::{EXTERIOR_TAG, Materials};
 use crate::report::MeshResult;
 use crate::resources::{CellIndex, Domain, InputBoundary, MeshOutput, RefineRequests, Settings};
 use crate::systems::quality::QualityOutcome;
@@ -39,9 +41,16 @@ pub const REPAIR_EXTRA_LEVELS_3D: u8 = 3;
 /// refining them without these limits was measured to take minutes and gigabytes.
 pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline, rounds: usize) -> Result<Mesh<N>> {
     let mut fewest = usize::MAX / 2;
+    let progress = pipeline
+        .world()
+        .resource::<crate::resources::Settings>()
+        .0
+        .progress
+        .clone();
     for round in 0..=rounds {
-        run_within_limits(pipeline)?;
+        run_within_limits(pipeline, progress.as_ref(), round)?;
         let mut bad = cells_of_inverted_elements::<N>(pipeline.world_mut());
+        bad.extend(cells_of_long_elements::<N>(pipeline.world_mut()));
         let world = pipeline.world_mut();
         // In 3D a valid mesh is kept as it is: the minimize stage's requests (a minimizer that
         // had to leave its cell) are worth a whole rerun only in 2D, where they are cheap.
@@ -70,8 +79,16 @@ pub fn run_with_repair<const N: usize>(pipeline: &mut Pipeline, rounds: usize) -
 /// Runs the remaining stages, but stops with the refusal when refine found the next level
 /// too large, or when the balanced tree is estimated to make more elements than allowed
 /// (before adjust, minimize and connect allocate per grid point, minimizer and element).
-fn run_within_limits(pipeline: &mut Pipeline) -> Result<()> {
-    while let Some(stage) = pipeline.step() {
+fn run_within_limits(
+    pipeline: &mut Pipeline,
+    progress: Option<&crate::options::ProgressHook>,
+    round: usize,
+) -> Result<()> {
+    while let Some(next) = pipeline.next_stage() {
+        if let Some(hook) = progress {
+            (hook.0)(next, round);
+        }
+        let Some(stage) = pipeline.step() else { break };
         let world = pipeline.world_mut();
         if let Some(refused) = world.remove_resource::<crate::limits::SizeRefused>() {
             return Err(crate::Error::TooLarge(refused.0));
@@ -89,6 +106,33 @@ fn run_within_limits(pipeline: &mut Pipeline) -> Result<()> {
     Ok(())
 }
 
+/// Cells owning a minimizer of an element with an edge longer than `--max-size`: near the
+/// boundary, minimizers and pushed grid points make edges longer than the cell side.
+fn cells_of_long_elements<const N: usize>(world: &mut World) -> Vec<CellKey> {
+    let Some(limit) = world.resource::<crate::resources::Settings>().0.max_size else {
+        return Vec::new();
+    };
+    let mesh = &world.resource::<MeshOutput<N>>().0;
+    let vertices: Vec<u32> = mesh
+        .elements
+        .iter()
+        .filter(|e| longest_edge(e.map(|v| mesh.vertices[v as usize])) > limit)
+        .flat_map(|e| e.iter().copied())
+        .collect();
+    cells_of_minimizers(world, vertices)
+}
+
+/// Length of the longest edge of a simplex.
+pub fn longest_edge<const N: usize>(points: [DVec3; N]) -> f64 {
+    let mut longest: f64 = 0.0;
+    for i in 0..N {
+        for j in i + 1..N {
+            longest = longest.max(points[i].distance(points[j]));
+        }
+    }
+    longest
+}
+
 /// Cells owning a minimizer of an element with non-positive measure, or of an element around
 /// a vertex where a region's boundary is pinched (3D: two sheets of the surface too close for
 /// the cells, e.g. a plate thinner than a cell).
@@ -96,7 +140,7 @@ fn cells_of_inverted_elements<const N: usize>(world: &mut World) -> Vec<CellKey>
     let grid_points = world.query::<(&VertexId, &GridPoint)>().iter(world).count() as u32;
     let mesh = &world.resource::<MeshOutput<N>>().0;
     let pinched = crate::check::pinched_vertices(mesh);
-    let mut bad: Vec<u32> = mesh
+    let bad: Vec<u32> = mesh
         .elements
         .iter()
         .filter(|e| {
@@ -105,6 +149,11 @@ fn cells_of_inverted_elements<const N: usize>(world: &mut World) -> Vec<CellKey>
         })
         .flat_map(|e| e.iter().copied().filter(|&v| v >= grid_points))
         .collect();
+    cells_of_minimizers(world, bad)
+}
+
+/// The cells of the minimizers among mesh vertices `bad` (other vertices are ignored).
+fn cells_of_minimizers(world: &mut World, mut bad: Vec<u32>) -> Vec<CellKey> {
     if bad.is_empty() {
         return Vec::new();
     }
@@ -129,17 +178,42 @@ pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Result
     } else {
         REPAIR_ROUNDS_3D
     };
-    let mesh = run_with_repair::<N>(pipeline, rounds)?;
+    let mut mesh = run_with_repair::<N>(pipeline, rounds)?;
     let region = options.region;
     let world = pipeline.world();
-    let input = world.resource::<InputBoundary>().0.clone();
+    let boundary = world.resource::<InputBoundary>().0.clone();
     let root_box = world.resource::<Domain>().bounds();
-    let mut mesh = mesh.filter(|r| region.keeps(r));
+    let mut mesh = match options.regions {
+        RegionMode::Parity => mesh.filter(|r| region.keeps(r)),
+        RegionMode::Nested => {
+            // The selection goes by material: the interior is every region some input
+            // component encloses (a cavity, a part in a part), the exterior the rest.
+            let materials = Materials::nested(&mesh, boundary.as_ref());
+            let outside = |e: usize| materials.tags[e] == EXTERIOR_TAG;
+            let keep = |e: usize| match region {
+                RegionSelection::Interior => !outside(e),
+                RegionSelection::Exterior => outside(e),
+                RegionSelection::Both => true,
+            };
+            let keep: Vec<bool> = (0..mesh.len()).map(keep).collect();
+            // The sides become "enclosed by some component" and "outside all": the two
+            // regions the invariants hold for (a cavity kept with its shell is no hole).
+            for (region, &tag) in mesh.regions.iter_mut().zip(&materials.tags) {
+                *region = if tag == EXTERIOR_TAG {
+                    Region::Exterior
+                } else {
+                    Region::Interior
+                };
+            }
+            mesh.materials = Some(materials);
+            mesh.filter_elements(|e| keep[e])
+        }
+    };
     let eps = 1e-9 * (root_box.1 - root_box.0).length();
-    mesh.find_boundary(root_box, eps, input.as_ref());
+    mesh.find_boundary(root_box, eps, boundary.as_ref());
     Ok(MeshResult {
         mesh,
-        boundary: input,
+        boundary,
         root_box,
         stages: pipeline.stage_seconds(),
         quality: world.get_resource::<QualityOutcome>().copied(),

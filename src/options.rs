@@ -100,6 +100,56 @@ pub struct Options {
     /// allocate. The default is [`crate::limits::default_max_elements`], from the memory
     /// available.
     pub max_elements: usize,
+    /// Longest element edge allowed anywhere, in input units; the interior is refined to it
+    /// and grades up to it from the boundary.
+    pub max_size: Option<f64>,
+    /// Cell side below which the size function (the tolerance) does not refine, in input
+    /// units. Topology and repair refinement may still go below.
+    pub min_size: Option<f64>,
+    /// Root box as lowest and highest corner (z ignored in 2D); `None` puts a margin of a
+    /// quarter of the input's extent around it.
+    pub bbox: Option<([f64; 3], [f64; 3])>,
+    /// How elements are tagged: inside/outside, or one tag per region between nested
+    /// boundaries.
+    pub regions: RegionMode,
+    /// Told each stage as it starts (for a progress display); not part of reports.
+    #[serde(skip)]
+    pub progress: Option<ProgressHook>,
+}
+
+/// A callback told each stage as it starts, with the repair round (0 for the first run).
+#[derive(Clone)]
+pub struct ProgressHook(pub std::sync::Arc<dyn Fn(crate::pipeline::Stage, usize) + Send + Sync>);
+
+impl std::fmt::Debug for ProgressHook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ProgressHook")
+    }
+}
+
+/// How elements get their region tags.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RegionMode {
+    /// Tag 1 inside the input (even-odd rule), tag 2 outside.
+    #[default]
+    Parity,
+    /// Each region enclosed directly by input component k (input order) gets its own tag, so
+    /// a shell's cavity or a part inside a part is a material of its own; the outside is 2.
+    Nested,
+}
+
+impl std::str::FromStr for RegionMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "parity" => Ok(RegionMode::Parity),
+            "nested" => Ok(RegionMode::Nested),
+            other => Err(format!(
+                "unknown region mode '{other}' (expected parity or nested)"
+            )),
+        }
+    }
 }
 
 impl Options {
@@ -117,6 +167,11 @@ impl Options {
             repair: true,
             fill: FillRule::EvenOdd,
             max_elements: crate::limits::default_max_elements(),
+            max_size: None,
+            min_size: None,
+            bbox: None,
+            regions: RegionMode::Parity,
+            progress: None,
         }
     }
 
@@ -168,6 +223,20 @@ impl Options {
                 "fill nonzero is applied by the repair, which no-repair turns off".into(),
             ));
         }
+        for (name, size) in [("max-size", self.max_size), ("min-size", self.min_size)] {
+            if let Some(h) = size.filter(|h| !(h.is_finite() && *h > 0.0)) {
+                return Err(Error::Options(format!(
+                    "{name} {h} must be a positive number"
+                )));
+            }
+        }
+        if let (Some(lo), Some(hi)) = (self.min_size, self.max_size)
+            && lo > hi
+        {
+            return Err(Error::Options(format!(
+                "min-size {lo} is above max-size {hi}"
+            )));
+        }
         Ok(())
     }
 
@@ -181,6 +250,52 @@ impl Options {
             self.max_elements,
             &format!("min-level {}", self.min_level),
         )
+    }
+
+    /// The options with `max_size` and `min_size` turned into tree levels for a root cell of
+    /// side `root_size`: cells of side <= max-size everywhere (`min_level`), and the size
+    /// function stopped before cells get smaller than min-size (`max_level`).
+    pub fn resolved(&self, root_size: f64) -> Result<Options> {
+        self.validate()?;
+        let mut out = self.clone();
+        // Level at which the side root_size / 2^level first satisfies `fits`.
+        let level_of = |h: f64, round_up: bool| {
+            let exact = (root_size / h).log2();
+            let level = if round_up {
+                (exact - 1e-9).ceil()
+            } else {
+                (exact + 1e-9).floor()
+            };
+            level.clamp(0.0, 255.0) as u32
+        };
+        let mut needed = 0;
+        if let Some(h) = self.max_size {
+            let level = level_of(h, true);
+            if level > LEVEL_LIMIT as u32 {
+                return Err(Error::Options(format!(
+                    "max-size {h} needs tree level {level}, above the limit {LEVEL_LIMIT} \
+                     for a root box of side {root_size}"
+                )));
+            }
+            needed = level as u8;
+            out.min_level = out.min_level.max(needed);
+            out.max_level = out.max_level.max(needed);
+        }
+        if let Some(h) = self.min_size {
+            let level = level_of(h, false).min(LEVEL_LIMIT as u32) as u8;
+            if level < needed {
+                return Err(Error::Options(format!(
+                    "min-size {h} and max-size {} fall between two tree levels (cells of side \
+                     {} and {}): let max-size be at least twice min-size",
+                    self.max_size.unwrap_or(f64::NAN),
+                    root_size / f64::from(1u32 << needed),
+                    root_size / f64::from(1u32 << level),
+                )));
+            }
+            out.max_level = out.max_level.min(level);
+            out.min_level = out.min_level.min(out.max_level);
+        }
+        Ok(out)
     }
 }
 

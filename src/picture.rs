@@ -239,6 +239,7 @@ mod tests {
                 tags: vec![1, 2],
                 names: BoundaryFacets::names_for(1),
             },
+            materials: None,
         };
         let mut out = Vec::new();
         mesh_svg(&mut out, &mesh, "two").unwrap();

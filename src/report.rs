@@ -10,6 +10,7 @@ use crate::check::{CheckOptions, MeshCheck, check};
 use crate::geometry::Boundary;
 use crate::mesh::Mesh;
 use crate::pipeline::StageTiming;
+use crate::regions::RegionSummary;
 use crate::systems::quality::QualityOutcome;
 
 /// A finished mesh with what it was built from and how long each stage took.
@@ -122,6 +123,7 @@ impl Report {
             extra_minimizers: 0,
             stages: Vec::new(),
             total_seconds: 0.0,
+            regions: crate::regions::summary_of(mesh),
         }
     }
 }
@@ -164,5 +166,8 @@ pub struct Report {
     pub extra_minimizers: usize,
     /// Wall time per stage.
     pub stages: Vec<StageTiming>,
+    /// The stages' times summed (the command line adds `wall_seconds`, the whole run).
     pub total_seconds: f64,
+    /// Every region of the mesh: tag, name, element count, area (2D) or volume (3D).
+    pub regions: Vec<RegionSummary>,
 }

@@ -43,6 +43,62 @@ impl Domain {
         }
     }
 
+    /// The root box of a run: `bbox` when given (it must be a square, or cube, that contains
+    /// the input [lo, hi] strictly), otherwise [`Domain::around`] the input.
+    pub fn for_input(
+        dim: usize,
+        lo: DVec3,
+        hi: DVec3,
+        bbox: Option<([f64; 3], [f64; 3])>,
+    ) -> crate::Result<Domain> {
+        let Some((box_lo, box_hi)) = bbox else {
+            return Ok(Domain::around(dim, lo, hi));
+        };
+        let (box_lo, box_hi) = (DVec3::from(box_lo), DVec3::from(box_hi));
+        let bad = |why: String| Err(crate::Error::Options(format!("box: {why}")));
+        let extent = (box_hi - box_lo).truncate().extend(if dim == 3 {
+            box_hi.z - box_lo.z
+        } else {
+            box_hi.x - box_lo.x
+        });
+        if !(box_lo.is_finite() && box_hi.is_finite()) || extent.min_element() <= 0.0 {
+            return bad("every upper coordinate must exceed the lower one".into());
+        }
+        let side = extent.max_element();
+        if extent.min_element() < side * (1.0 - 1e-9) {
+            return bad(format!(
+                "the tree's root cell is a {}: all sides must be equal (they are {})",
+                if dim == 3 { "cube" } else { "square" },
+                (0..dim)
+                    .map(|a| extent[a].to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        if (0..dim).any(|a| lo[a] <= box_lo[a] || hi[a] >= box_hi[a]) {
+            let fmt = |p: DVec3| {
+                (0..dim)
+                    .map(|a| format!("{}", p[a]))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            return bad(format!(
+                "it does not contain the input, whose bounds are ({}) to ({})",
+                fmt(lo),
+                fmt(hi)
+            ));
+        }
+        let mut origin = box_lo;
+        if dim == 2 {
+            origin.z = 0.0;
+        }
+        Ok(Domain {
+            dim,
+            origin,
+            root_size: side,
+        })
+    }
+
     /// Length of one finest unit.
     pub fn unit(&self) -> f64 {
         self.root_size / ROOT_UNITS as f64

@@ -24,8 +24,10 @@ pub fn pipeline(solid: Solid, options: &Options) -> Result<Pipeline> {
     let (lo, hi) = solid.surface.bounding_box();
     let mut world = World::new();
     crate::components::register_all(&mut world);
+    let domain = Domain::for_input(3, lo, hi, options.bbox)?;
+    let options = &options.resolved(domain.root_size)?;
     world.insert_resource(Settings(options.clone()));
-    world.insert_resource(Domain::around(3, lo, hi));
+    world.insert_resource(domain);
     world.insert_resource(InputBoundary(solid.clone()));
     world.insert_resource(SolidInput(solid));
     world.init_resource::<CellIndex>();

@@ -98,8 +98,10 @@ pub fn pipeline(curve: Curve, options: &Options) -> Result<Pipeline> {
     let (lo, hi) = (curve.min.extend(0.0), curve.max.extend(0.0));
     let mut world = World::new();
     crate::components::register_all(&mut world);
+    let domain = Domain::for_input(2, lo, hi, options.bbox)?;
+    let options = &options.resolved(domain.root_size)?;
     world.insert_resource(Settings(options.clone()));
-    world.insert_resource(Domain::around(2, lo, hi));
+    world.insert_resource(domain);
     world.insert_resource(InputBoundary(curve.clone()));
     world.insert_resource(CurveInput(curve));
     world.init_resource::<CellIndex>();

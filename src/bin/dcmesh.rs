@@ -7,7 +7,9 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use dcmesh::options::FillRule;
-use dcmesh::{Error, InsideTest, MeshResult, Options, RegionSelection};
+use dcmesh::{Error, InsideTest, MeshResult, Options, RegionMode, RegionSelection};
+
+use dcmesh::progress;
 
 /// The system allocator, except that a failed allocation ends the run with one line naming
 /// `--max-elements` instead of Rust's abort and trace. The estimate of `dcmesh::limits` is
@@ -117,6 +119,20 @@ struct Common {
     /// Which region to mesh: interior, exterior (out to the root box) or both (tagged 1 and 2).
     #[arg(long, default_value = "interior")]
     region: RegionSelection,
+    /// How elements are tagged: parity (1 inside, 2 outside) or nested (one tag per region
+    /// between nested boundaries: a shell's cavity, a part inside a part).
+    #[arg(long, default_value = "parity")]
+    regions: RegionMode,
+    /// Longest element edge allowed anywhere, in input units.
+    #[arg(long)]
+    max_size: Option<f64>,
+    /// Smallest cell side the tolerance may refine the boundary to, in input units.
+    #[arg(long)]
+    min_size: Option<f64>,
+    /// Root box: xmin,ymin,xmax,ymax (tet: xmin,ymin,zmin,xmax,ymax,zmax); a square (cube)
+    /// containing the input. Default: the input's box with a margin of a quarter of its extent.
+    #[arg(long = "box", value_delimiter = ',', allow_hyphen_values = true)]
+    bbox: Option<Vec<f64>>,
     /// Deepest tree level the size function may reach.
     #[arg(long)]
     max_level: Option<u8>,
@@ -133,9 +149,12 @@ struct Common {
     /// Worker threads (default: all cores).
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// Print nothing but errors.
+    /// Print nothing but warnings and errors (no summary line, no progress bars).
     #[arg(long, short)]
     quiet: bool,
+    /// Exit with status 3 when the mesh has angles outside the target (the mesh is written).
+    #[arg(long)]
+    strict: bool,
     /// Skip the quality stage (vertex moves after connect).
     #[arg(long)]
     no_quality: bool,
@@ -159,8 +178,11 @@ struct Common {
     fill: FillRule,
 }
 
+/// Exit status when `--strict` finds angles outside the target.
+const STRICT_FAILURE: u8 = 3;
+
 impl Common {
-    fn options(&self, dimension: usize) -> Options {
+    fn options(&self, dimension: usize) -> Result<Options, String> {
         let mut options = if dimension == 2 {
             Options::tri()
         } else {
@@ -185,20 +207,41 @@ impl Common {
         if let Some(n) = self.max_elements {
             options.max_elements = n;
         }
-        options
+        options.regions = self.regions;
+        options.max_size = self.max_size;
+        options.min_size = self.min_size;
+        if let Some(values) = &self.bbox {
+            if values.len() != 2 * dimension {
+                return Err(format!(
+                    "--box takes {} numbers separated by commas (got {})",
+                    2 * dimension,
+                    values.len()
+                ));
+            }
+            let corner = |v: &[f64]| [v[0], v[1], if dimension == 3 { v[2] } else { 0.0 }];
+            options.bbox = Some((corner(&values[..dimension]), corner(&values[dimension..])));
+        }
+        Ok(options)
     }
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match &cli.command {
-        Command::Tri(args) => run(args, 2).map(|()| true),
-        Command::Tet(args) => run(args, 3).map(|()| true),
-        Command::Check(args) => check(args),
+        Command::Tri(args) => run(args, 2),
+        Command::Tet(args) => run(args, 3),
+        Command::Check(args) => check(args).map(|valid| {
+            if valid {
+                Verdict::Good
+            } else {
+                Verdict::Invalid
+            }
+        }),
     };
     match outcome {
-        Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => ExitCode::from(2),
+        Ok(Verdict::Good) => ExitCode::SUCCESS,
+        Ok(Verdict::Invalid) => ExitCode::from(2),
+        Ok(Verdict::OutsideTarget) => ExitCode::from(STRICT_FAILURE),
         Err(message) => {
             eprintln!("dcmesh: error: {message}");
             ExitCode::FAILURE
@@ -206,7 +249,17 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(args: &Common, dimension: usize) -> Result<(), String> {
+/// How a run that wrote its mesh (or checked one) ended.
+enum Verdict {
+    Good,
+    /// `dcmesh check` found the mesh invalid.
+    Invalid,
+    /// Angles outside the target under `--strict`.
+    OutsideTarget,
+}
+
+fn run(args: &Common, dimension: usize) -> Result<Verdict, String> {
+    let start = std::time::Instant::now();
     if !dcmesh::io::is_mesh_format(&args.output) {
         return Err(format!(
             "{}: unknown output format (expected {})",
@@ -222,10 +275,12 @@ fn run(args: &Common, dimension: usize) -> Result<(), String> {
             return Err(format!("{}: pictures are written as .svg", path.display()));
         }
     }
-    let options = args.options(dimension);
-    let start = std::time::Instant::now();
+    let mut options = args.options(dimension)?;
+    let progress = progress::Progress::start(!args.quiet);
+    options.progress = progress.hook();
     let show = |e: Error| e.to_string();
-    if dimension == 2 {
+    let outcome = if dimension == 2 {
+        progress.phase("read");
         let contours = dcmesh::io::read_contours(&args.input).map_err(show)?;
         let (curve, repaired) = dcmesh::tri::prepare_curve(&contours, &options)
             .map_err(|e| show(e.in_file(&args.input)))?;
@@ -238,13 +293,16 @@ fn run(args: &Common, dimension: usize) -> Result<(), String> {
         }
         let result = dcmesh::tri::mesh_curve_unchecked(curve, &options)
             .map_err(|e| show(e.in_file(&args.input)))?;
-        finish(args, &options, &result, start, "triangles")
+        finish(args, &options, &result, start, &progress, "triangles")
     } else {
+        progress.phase("read");
         let surface = dcmesh::io::read_surface(&args.input).map_err(show)?;
         let result = dcmesh::tet::mesh_surface_unchecked(surface, &options)
             .map_err(|e| show(e.in_file(&args.input)))?;
-        finish(args, &options, &result, start, "tetrahedra")
-    }
+        finish(args, &options, &result, start, &progress, "tetrahedra")
+    };
+    progress.done();
+    outcome
 }
 
 /// How an option value is spelled on the command line (its serde name).
@@ -260,8 +318,9 @@ fn finish<const N: usize>(
     options: &Options,
     result: &MeshResult<N>,
     start: std::time::Instant,
+    progress: &progress::Progress,
     noun: &str,
-) -> Result<(), String> {
+) -> Result<Verdict, String> {
     if result.mesh.is_empty() {
         return Err(format!(
             "{}: the {} region has no elements",
@@ -270,21 +329,45 @@ fn finish<const N: usize>(
         ));
     }
     // Meshed unchecked: the report's check is the one check of the run.
+    progress.phase("check");
     let report = result.report();
     if !report.valid {
         let error = Error::InvalidMesh(report.problems.clone()).in_file(&args.input);
         return Err(format!("{error} (nothing written)"));
     }
+    progress.phase("write");
     dcmesh::io::write_mesh_as(&args.output, &result.mesh, args.binary)
         .map_err(|e| e.to_string())?;
-    if let Some(path) = &args.report {
-        write_report(path, args, options, &report).map_err(|e| e.to_string())?;
-    }
     if let Some(path) = &args.histogram {
         write_histogram(path, &report).map_err(|e| e.to_string())?;
     }
     if let Some(path) = &args.picture {
         write_picture(path, &result.mesh).map_err(|e| e.to_string())?;
+    }
+    let wall_seconds = start.elapsed().as_secs_f64();
+    if let Some(path) = &args.report {
+        let extra = serde_json::json!({ "wall_seconds": wall_seconds });
+        write_report(path, args, options, &report, extra).map_err(|e| e.to_string())?;
+    }
+    progress.done();
+    let warning = (report.outside_target > 0)
+        .then(|| dcmesh::feedback::worst_angle(&result.mesh))
+        .flatten();
+    if let Some(w) = &warning {
+        eprintln!(
+            "dcmesh: warning: {}: {} {} outside the target [{}°, {}°]; the worst, {:.2}°, is in \
+             the element centred at ({})",
+            args.output.display(),
+            report.outside_target,
+            if N == 4 { "dihedral angles" } else { "angles" },
+            w.target_deg.0,
+            w.target_deg.1,
+            w.deg,
+            (0..N - 1)
+                .map(|a| format!("{:.4}", w.at[a]))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
     }
     if !args.quiet {
         let range = |lo: Option<f64>, hi: Option<f64>| {
@@ -295,7 +378,7 @@ fn finish<const N: usize>(
             )
         };
         println!(
-            "{}: {} {} ({} inside, {} outside), {} vertices, angles {} (target [{}°, {}°]), hausdorff {:.2e} of the diagonal, {:.3} s",
+            "{}: {} {} ({} inside, {} outside), {} vertices, angles {} (target [{}°, {}°]), hausdorff {:.2e} of the diagonal, {:.3} s wall ({:.3} s in the stages)",
             args.output.display(),
             report.elements,
             noun,
@@ -306,10 +389,15 @@ fn finish<const N: usize>(
             report.target_deg.0,
             report.target_deg.1,
             report.hausdorff_rel,
-            start.elapsed().as_secs_f64()
+            wall_seconds,
+            report.total_seconds
         );
     }
-    Ok(())
+    Ok(if warning.is_some() && args.strict {
+        Verdict::OutsideTarget
+    } else {
+        Verdict::Good
+    })
 }
 
 fn write_report(
@@ -317,9 +405,11 @@ fn write_report(
     args: &Common,
     options: &Options,
     report: &dcmesh::Report,
+    extra: serde_json::Value,
 ) -> dcmesh::Result<()> {
     let mut value = serde_json::to_value(report).expect("reports serialize");
-    if let Some(map) = value.as_object_mut() {
+    if let (Some(map), serde_json::Value::Object(extra)) = (value.as_object_mut(), extra) {
+        map.extend(extra);
         map.insert("input".into(), args.input.display().to_string().into());
         map.insert("output".into(), args.output.display().to_string().into());
         map.insert(
@@ -358,6 +448,7 @@ fn write_picture<const N: usize>(path: &Path, mesh: &dcmesh::Mesh<N>) -> dcmesh:
         elements: mesh.elements.iter().map(|e| [e[0], e[1], e[2]]).collect(),
         regions: mesh.regions.clone(),
         boundary: mesh.boundary.clone(),
+        materials: mesh.materials.clone(),
     };
     let label = format!("{} triangles", triangles.elements.len());
     dcmesh::io::write_atomic(path, |w| dcmesh::picture::mesh_svg(w, &triangles, &label))
@@ -365,6 +456,7 @@ fn write_picture<const N: usize>(path: &Path, mesh: &dcmesh::Mesh<N>) -> dcmesh:
 
 /// `dcmesh check`: Ok(valid) once the report and histogram are written.
 fn check(args: &CheckArgs) -> Result<bool, String> {
+    let start = std::time::Instant::now();
     if let Some(path) = &args.histogram
         && dcmesh::io::extension(path) != "svg"
     {
@@ -379,6 +471,7 @@ fn check(args: &CheckArgs) -> Result<bool, String> {
         let mut value = serde_json::to_value(&report).expect("reports serialize");
         if let Some(map) = value.as_object_mut() {
             map.insert("input".into(), args.mesh.display().to_string().into());
+            map.insert("wall_seconds".into(), start.elapsed().as_secs_f64().into());
         }
         dcmesh::io::write_atomic(path, |w| {
             serde_json::to_writer_pretty(&mut *w, &value)?;

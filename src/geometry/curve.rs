@@ -281,6 +281,11 @@ impl Curve {
         (s, at)
     }
 
+    /// The points of loop `k`, in order (the loop closes from the last back to the first).
+    pub fn loop_points(&self, k: usize) -> &[DVec2] {
+        &self.points[self.loop_starts[k] as usize..self.loop_starts[k + 1] as usize]
+    }
+
     /// Length of the bounding-box diagonal.
     pub fn diagonal(&self) -> f64 {
         (self.max - self.min).length()

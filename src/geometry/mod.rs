@@ -47,6 +47,15 @@ pub trait Boundary: Send + Sync + 'static {
     fn primitive_components(&self) -> (Vec<u32>, usize) {
         (vec![0; self.primitive_count()], 1)
     }
+    /// True when component `k` alone encloses `p`, whatever its orientation. A boundary that
+    /// does not know its parts is one component.
+    fn component_encloses(&self, _k: usize, p: DVec3) -> bool {
+        self.is_inside(p)
+    }
+    /// Area (2D) or volume (3D) that component `k` alone encloses (unknown: NaN).
+    fn component_measure(&self, _k: usize) -> f64 {
+        f64::NAN
+    }
 }
 
 impl Boundary for curve::Curve {
@@ -102,5 +111,23 @@ impl Boundary for curve::Curve {
 
     fn primitive_components(&self) -> (Vec<u32>, usize) {
         (self.segment_loop.clone(), self.loop_starts.len() - 1)
+    }
+
+    fn component_encloses(&self, k: usize, p: DVec3) -> bool {
+        let p = p.truncate();
+        let ring = self.loop_points(k);
+        // Even-odd ray crossing to +x over the loop's segments, half-open in y.
+        let mut inside = false;
+        for (i, &a) in ring.iter().enumerate() {
+            let b = ring[(i + 1) % ring.len()];
+            if (a.y > p.y) != (b.y > p.y) && a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x) > p.x {
+                inside = !inside;
+            }
+        }
+        inside
+    }
+
+    fn component_measure(&self, k: usize) -> f64 {
+        curve::polygon_area(self.loop_points(k)).abs()
     }
 }

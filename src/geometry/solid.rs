@@ -23,6 +23,8 @@ pub struct Solid {
     max: DVec3,
     /// The winding number of the input, when it decides inside and outside.
     winding: Option<WindingField>,
+    /// Triangles of each connected component, computed on first use (nested regions).
+    components: std::sync::OnceLock<Vec<Vec<u32>>>,
 }
 
 impl Solid {
@@ -106,12 +108,25 @@ impl Solid {
             min,
             max,
             winding,
+            components: std::sync::OnceLock::new(),
         }
     }
 
     /// The winding number of the input, when it decides inside and outside.
     pub fn winding(&self) -> Option<&WindingField> {
         self.winding.as_ref()
+    }
+
+    /// Triangles of each connected component, components in input order.
+    fn component_triangles(&self) -> &[Vec<u32>] {
+        self.components.get_or_init(|| {
+            let (label, count) = self.surface.components();
+            let mut out = vec![Vec::new(); count];
+            for (t, &c) in label.iter().enumerate() {
+                out[c as usize].push(t as u32);
+            }
+            out
+        })
     }
 
     /// Corners of triangle `t`.
@@ -200,5 +215,28 @@ impl Boundary for Solid {
 
     fn primitive_components(&self) -> (Vec<u32>, usize) {
         self.surface.components()
+    }
+
+    fn component_encloses(&self, k: usize, p: DVec3) -> bool {
+        let winding: f64 = self.component_triangles()[k]
+            .iter()
+            .map(|&t| {
+                let [a, b, c] = self.corners[t as usize];
+                super::surface::solid_angle(a - p, b - p, c - p)
+            })
+            .sum::<f64>()
+            / (4.0 * std::f64::consts::PI);
+        winding.abs() > 0.5
+    }
+
+    fn component_measure(&self, k: usize) -> f64 {
+        let volume: f64 = self.component_triangles()[k]
+            .iter()
+            .map(|&t| {
+                let [a, b, c] = self.corners[t as usize];
+                a.dot(b.cross(c)) / 6.0
+            })
+            .sum();
+        volume.abs()
     }
 }

@@ -1087,7 +1087,7 @@ fn closest_on_flat_triangle(p: DVec3, corners: &[DVec3; 3]) -> (DVec3, Feature) 
 /// Solid angle of triangle `abc` seen from the origin (Van Oosterom & Strackee), signed
 /// positive when the triangle turns counter-clockwise seen from the origin.
 #[inline]
-fn solid_angle(a: DVec3, b: DVec3, c: DVec3) -> f64 {
+pub(crate) fn solid_angle(a: DVec3, b: DVec3, c: DVec3) -> f64 {
     let la = a.length();
     let lb = b.length();
     let lc = c.length();
