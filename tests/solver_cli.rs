@@ -88,7 +88,8 @@ fn obj(dir: &Path, name: &str, surface: &dcmesh::geometry::surface::Surface) -> 
     path
 }
 
-/// Vertices and elements (0-based, with their reference tag) of a Medit `.mesh` file.
+/// Vertices and elements (0-based, with their reference tag) of a Medit `.mesh` file; the
+/// boundary facets are skipped.
 struct Medit {
     vertices: Vec<DVec3>,
     elements: Vec<(Vec<usize>, u32)>,
@@ -124,10 +125,14 @@ fn read_medit(path: &Path) -> Medit {
                 out.vertices.push(p);
                 number(&mut tokens);
             } else {
-                let element = (0..corners)
+                let element: Vec<usize> = (0..corners)
                     .map(|_| number(&mut tokens) as usize - 1)
                     .collect();
-                out.elements.push((element, number(&mut tokens) as u32));
+                let tag = number(&mut tokens) as u32;
+                // Triangles of a 3D file are its boundary facets, not elements.
+                if corners == dimension + 1 {
+                    out.elements.push((element, tag));
+                }
             }
         }
     }
