@@ -31,6 +31,14 @@ pub enum Error {
     /// The run would make more elements than the limit allows (see [`crate::limits`]).
     #[error("{0}")]
     TooLarge(String),
+    /// A stage of the pipeline failed or broke its contract (`docs/architecture.md`): a
+    /// system returned an error or panicked, or what the stage must leave for the next ones is
+    /// missing. Names the stage and what went wrong.
+    #[error("stage {stage}: {message}")]
+    Stage {
+        stage: &'static str,
+        message: String,
+    },
 }
 
 impl Error {

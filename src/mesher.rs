@@ -13,7 +13,7 @@ use crate::pipeline::{Pipeline, Stage};
 use crate::regions::{EXTERIOR_TAG, Materials};
 use crate::report::MeshResult;
 use crate::resources::{CellIndex, Domain, InputBoundary, MeshOutput, RefineRequests, Settings};
-use crate::systems::quality::QualityOutcome;
+use crate::resources::QualityOutcome;
 
 /// How many times the 2D pipeline reruns to refine cells where it could not build valid
 /// elements.
@@ -31,8 +31,8 @@ pub const REPAIR_EXTRA_LEVELS_3D: u8 = 3;
 
 /// Runs the pipeline; where a cell's minimizer could not be placed inside it, or an element
 /// comes out inverted, refines those cells and runs again (at most `rounds` times).
-/// Returns the elements of both regions, or the refusal of a run too large for
-/// `Options::max_elements` (see [`crate::limits`]).
+/// Returns the elements of both regions, the refusal of a run too large for
+/// `Options::max_elements` (see [`crate::limits`]), or the first stage error.
 ///
 /// In 3D the repair stops early when a round leaves more than twice the fewest cells to refine
 /// so far, and
@@ -88,7 +88,9 @@ fn run_within_limits(
         if let Some(hook) = progress {
             (hook.0)(next, round);
         }
-        let Some(stage) = pipeline.step() else { break };
+        let Some(stage) = pipeline.step()? else {
+            break;
+        };
         let world = pipeline.world_mut();
         if let Some(refused) = world.remove_resource::<crate::limits::SizeRefused>() {
             return Err(crate::Error::TooLarge(refused.0));

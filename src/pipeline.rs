@@ -4,14 +4,24 @@
 //! run, so [`Pipeline::step`] runs exactly one stage and [`Pipeline::run`] runs the rest; each
 //! call is timed. Inside a stage, work is data-parallel on the pipeline's own rayon pool, sized
 //! by [`Options::threads`](crate::options::Options::threads).
+//!
+//! After a stage runs, the pipeline checks its contract (written at the top of the stage's
+//! module in [`crate::systems`], summed up in `docs/architecture.md`): a system that returned
+//! an error or panicked, or output the next stages need that is missing, ends the step with an
+//! [`Error::Stage`] naming the stage, before a later stage can trip over it.
 
+use std::cell::RefCell;
 use std::time::Instant;
 
+use bevy_ecs::error::{BevyError, ErrorContext, FallbackErrorHandler};
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::{IntoScheduleConfigs, ScheduleCleanupPolicy, ScheduleLabel};
 use bevy_ecs::system::ScheduleSystem;
 
 use crate::error::{Error, Result};
+use crate::mesh::Mesh;
+use crate::resources::{MeshOutput, QualityOutcome};
+use crate::systems;
 
 /// The stages, in the order they run.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -58,6 +68,14 @@ impl Stage {
     }
 }
 
+/// A stage's own systems ([`Pipeline::set_stage`]) and those added after them
+/// ([`Pipeline::add_to_stage`]).
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Part {
+    Own(Stage),
+    Added(Stage),
+}
+
 /// The stage allowed to run on the next call of the schedule.
 #[derive(Resource, Clone, Copy, Debug)]
 struct ActiveStage(Stage);
@@ -68,6 +86,18 @@ fn stage_is(stage: Stage) -> impl Fn(Res<ActiveStage>) -> bool + Clone {
 
 #[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
 struct MeshingSchedule;
+
+thread_local! {
+    /// What the systems of the running stage reported to [`record_error`]. The schedule runs on
+    /// one thread (single-threaded executor), so the step reads it on the same thread.
+    static STAGE_ERRORS: RefCell<Vec<String>> = const { RefCell::new(Vec::new()) };
+}
+
+/// The world's system error handler: keeps errors (and caught panics) for [`Pipeline::step`].
+fn record_error(error: BevyError, context: ErrorContext) {
+    let message = format!("{} `{}`: {error}", context.kind(), context.name());
+    STAGE_ERRORS.with(|errors| errors.borrow_mut().push(message));
+}
 
 /// Wall time of one stage run.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -92,6 +122,34 @@ pub struct Pipeline {
     threads: rayon::ThreadPool,
 }
 
+/// Removes the resources `stage` must write, so that a stage that does not write them fails
+/// its contract instead of passing on what an earlier run left.
+fn clear_outputs(world: &mut World, stage: Stage) {
+    match stage {
+        Stage::Connect => {
+            world.remove_resource::<MeshOutput<3>>();
+            world.remove_resource::<MeshOutput<4>>();
+        }
+        Stage::Quality => {
+            world.remove_resource::<QualityOutcome>();
+        }
+        _ => {}
+    }
+}
+
+/// Checks what `stage` must leave for the next stages.
+fn check_contract(world: &mut World, stage: Stage) -> Result<(), String> {
+    match stage {
+        Stage::Refine => systems::refine::contract(world),
+        Stage::Balance => systems::balance::contract(world),
+        Stage::Adjust => systems::adjust::contract(world),
+        Stage::Minimize => systems::minimize::contract(world),
+        Stage::ExtraMinimizer => systems::extra_minimizer::contract(world),
+        Stage::Connect => systems::connect::contract(world),
+        Stage::Quality => systems::quality::contract(world),
+    }
+}
+
 impl Pipeline {
     /// An empty pipeline over `world` with `threads` workers (0 = all cores); the mesher
     /// modules add their systems with [`Pipeline::set_stage`].
@@ -107,9 +165,12 @@ impl Pipeline {
         }
         for stage in Stage::ALL {
             schedule.configure_sets(stage.run_if(stage_is(stage)));
+            schedule.configure_sets(Part::Own(stage).in_set(stage));
+            schedule.configure_sets(Part::Added(stage).in_set(stage).after(Part::Own(stage)));
         }
         let mut world = world;
         world.insert_resource(ActiveStage(Stage::Refine));
+        world.insert_resource(FallbackErrorHandler(record_error));
         Ok(Pipeline {
             world,
             schedule,
@@ -119,8 +180,9 @@ impl Pipeline {
         })
     }
 
-    /// Puts `systems` into `stage`, removing what the stage had. This is how a caller swaps in
-    /// their own implementation of a stage.
+    /// Puts `systems` into `stage`, removing what the stage had (its own systems and added
+    /// ones). This is how a caller swaps in their own implementation of a stage; it must keep
+    /// the stage's contract (see [`crate::systems`]).
     pub fn set_stage<M>(
         &mut self,
         stage: Stage,
@@ -132,27 +194,60 @@ impl Pipeline {
             &mut self.world,
             ScheduleCleanupPolicy::RemoveSystemsOnly,
         );
-        self.schedule.add_systems(systems.in_set(stage));
+        self.schedule.add_systems(systems.in_set(Part::Own(stage)));
     }
 
-    /// Runs the next stage; returns it, or `None` when all stages have run.
-    pub fn step(&mut self) -> Option<Stage> {
-        let stage = *Stage::ALL.get(self.next)?;
+    /// Adds `systems` to `stage`, to run after the stage's own systems (and before the
+    /// contract check): to inspect or amend what the stage built.
+    pub fn add_to_stage<M>(
+        &mut self,
+        stage: Stage,
+        systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
+    ) {
+        self.schedule
+            .add_systems(systems.in_set(Part::Added(stage)));
+    }
+
+    /// Runs the next stage and checks its contract; returns the stage, or `None` when all
+    /// stages have run. On an error the stage stays the next one.
+    pub fn step(&mut self) -> Result<Option<Stage>> {
+        let Some(&stage) = Stage::ALL.get(self.next) else {
+            return Ok(None);
+        };
         self.world.insert_resource(ActiveStage(stage));
+        clear_outputs(&mut self.world, stage);
         let start = Instant::now();
         let (world, schedule) = (&mut self.world, &mut self.schedule);
-        self.threads.install(|| schedule.run(world));
+        let errors = self.threads.install(|| {
+            STAGE_ERRORS.with(|errors| errors.borrow_mut().clear());
+            schedule.run(world);
+            STAGE_ERRORS.with(|errors| std::mem::take(&mut *errors.borrow_mut()))
+        });
         self.timings.push(StageTiming {
             stage,
             seconds: start.elapsed().as_secs_f64(),
         });
+        let failed = |message: String| Error::Stage {
+            stage: stage.name(),
+            message,
+        };
+        if !errors.is_empty() {
+            return Err(failed(errors.join("; ")));
+        }
+        check_contract(&mut self.world, stage).map_err(failed)?;
         self.next += 1;
-        Some(stage)
+        Ok(Some(stage))
     }
 
-    /// Runs every stage not run yet.
-    pub fn run(&mut self) {
-        while self.step().is_some() {}
+    /// Runs every stage not run yet; stops at the first error.
+    pub fn run(&mut self) -> Result<()> {
+        while self.step()?.is_some() {}
+        Ok(())
+    }
+
+    /// The elements the connect (and quality) stage built, before the region filter.
+    pub fn mesh<const N: usize>(&self) -> Option<&Mesh<N>> {
+        self.world.get_resource::<MeshOutput<N>>().map(|m| &m.0)
     }
 
     /// Starts again from the first stage on the same world (the stages keep what they built:

@@ -11,7 +11,7 @@ use crate::geometry::Boundary;
 use crate::mesh::Mesh;
 use crate::pipeline::StageTiming;
 use crate::regions::RegionSummary;
-use crate::systems::quality::QualityOutcome;
+use crate::resources::QualityOutcome;
 
 /// A finished mesh with what it was built from and how long each stage took.
 pub struct MeshResult<const N: usize> {

@@ -9,9 +9,9 @@ use std::sync::Arc;
 use bevy_ecs::prelude::*;
 use dcmesh::check::MeshCheck;
 use dcmesh::components::{Cell, CellMinimizers, GridPoint, Minimizer, Position, Sign};
+use dcmesh::resources::QualityOutcome;
 use dcmesh::resources::{CellIndex, Domain, GridIndex, InputBoundary, MeshOutput};
 use dcmesh::systems::minimize::quadtree::minimize_quadtree;
-use dcmesh::systems::quality::QualityOutcome;
 use dcmesh::{
     Contour, MeshResult, Options, Region, RegionSelection, Stage, TRI_MAX_ANGLE, TRI_MIN_ANGLE,
     shapes, tri,
@@ -376,14 +376,14 @@ fn pipeline_step_by_step() {
     let mut pipeline = circle_pipeline(&options);
     assert_eq!(pipeline.next_stage(), Some(Stage::Refine));
 
-    assert_eq!(pipeline.step(), Some(Stage::Refine));
+    assert_eq!(pipeline.step().unwrap(), Some(Stage::Refine));
     let refined = count::<Cell>(pipeline.world_mut());
     // min_level 3 alone gives 64 leaves; the curve adds more.
     assert!(refined > 64, "{refined} leaves after refine");
     assert_eq!(pipeline.world().resource::<CellIndex>().0.len(), refined);
     assert_eq!(count::<GridPoint>(pipeline.world_mut()), 0);
 
-    assert_eq!(pipeline.step(), Some(Stage::Balance));
+    assert_eq!(pipeline.step().unwrap(), Some(Stage::Balance));
     let balanced = count::<Cell>(pipeline.world_mut());
     assert!(
         balanced >= refined,
@@ -402,7 +402,7 @@ fn pipeline_step_by_step() {
         assert!((area - domain.root_size.powi(2)).abs() <= 1e-12 * area);
     }
 
-    assert_eq!(pipeline.step(), Some(Stage::Adjust));
+    assert_eq!(pipeline.step().unwrap(), Some(Stage::Adjust));
     {
         let world = pipeline.world_mut();
         let points = count::<GridPoint>(world);
@@ -434,7 +434,7 @@ fn pipeline_step_by_step() {
         assert_eq!(count::<Minimizer>(world), 0);
     }
 
-    assert_eq!(pipeline.step(), Some(Stage::Minimize));
+    assert_eq!(pipeline.step().unwrap(), Some(Stage::Minimize));
     {
         let world = pipeline.world_mut();
         let leaves: Vec<(Entity, Option<CellMinimizers>)> = world
@@ -457,12 +457,12 @@ fn pipeline_step_by_step() {
         assert!(on_boundary > 0);
     }
 
-    assert_eq!(pipeline.step(), Some(Stage::ExtraMinimizer));
-    assert_eq!(pipeline.step(), Some(Stage::Connect));
+    assert_eq!(pipeline.step().unwrap(), Some(Stage::ExtraMinimizer));
+    assert_eq!(pipeline.step().unwrap(), Some(Stage::Connect));
     let connected = pipeline.world().resource::<MeshOutput<3>>().0.clone();
     assert!(!connected.is_empty());
-    assert_eq!(pipeline.step(), Some(Stage::Quality));
-    assert_eq!(pipeline.step(), None);
+    assert_eq!(pipeline.step().unwrap(), Some(Stage::Quality));
+    assert_eq!(pipeline.step().unwrap(), None);
     assert_eq!(pipeline.next_stage(), None);
 
     let timings = pipeline.timings();
@@ -491,9 +491,9 @@ fn pipeline_step_by_step() {
 #[derive(Resource, Default)]
 struct MinimizeCalls(usize);
 
-fn counting_minimize(world: &mut World) {
+fn counting_minimize(world: &mut World) -> bevy_ecs::error::Result {
     world.resource_mut::<MinimizeCalls>().0 += 1;
-    minimize_quadtree(world);
+    minimize_quadtree(world)
 }
 
 #[test]
@@ -508,10 +508,10 @@ fn replaced_minimize_stage_runs_in_its_place() {
     pipeline.world_mut().init_resource::<MinimizeCalls>();
     pipeline.set_stage(Stage::Minimize, counting_minimize);
     for _ in 0..3 {
-        pipeline.step();
+        pipeline.step().unwrap();
     }
     assert_eq!(pipeline.world().resource::<MinimizeCalls>().0, 0);
-    assert_eq!(pipeline.step(), Some(Stage::Minimize));
+    assert_eq!(pipeline.step().unwrap(), Some(Stage::Minimize));
     assert_eq!(pipeline.world().resource::<MinimizeCalls>().0, 1);
     pipeline.rewind();
     // The repair loop of `mesh_contours`: runs the rest, reruns where elements came out

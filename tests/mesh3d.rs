@@ -21,7 +21,7 @@ use std::sync::{Arc, LazyLock, Mutex, OnceLock};
 use std::time::Instant;
 
 use dcmesh::check::MeshCheck;
-use dcmesh::systems::quality::QualityOutcome;
+use dcmesh::resources::QualityOutcome;
 use dcmesh::{Options, Region, RegionSelection, TET_MAX_DIHEDRAL, TET_MIN_DIHEDRAL};
 use glam::DVec3;
 use shapes3d::Shape;

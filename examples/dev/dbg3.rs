@@ -45,7 +45,8 @@ fn main() {
         })
         .collect();
     let mut p = tri::pipeline(curve, &options).unwrap();
-    let mesh = mesher::run_with_repair::<3>(&mut p, mesher::REPAIR_ROUNDS_2D).unwrap();
+    let mesh =
+        mesher::run_with_repair::<3>(&mut p, mesher::REPAIR_ROUNDS_2D).expect("meshing failed");
     let world = p.world_mut();
     let mut kinds = std::collections::HashMap::new();
     let mut q = world.query::<(&VertexId, &Sign, &GridSize)>();

@@ -34,7 +34,7 @@ fn main() {
     };
     let solid = tet::solid_from_surface(&surface).unwrap();
     let mut p = tet::pipeline(solid, &options).unwrap();
-    p.run();
+    p.run().expect("meshing failed");
     let world = p.world_mut();
     let mut kinds = std::collections::HashMap::new();
     let mut q = world.query::<(&VertexId, &Sign, &GridSize)>();

@@ -66,7 +66,7 @@ fn main() {
             };
             let curve_seconds = start.elapsed().as_secs_f64();
             let mut pipeline = tri::pipeline(curve, &options).unwrap();
-            let r = mesher::run::<3>(&mut pipeline, &options).unwrap();
+            let r = mesher::run::<3>(&mut pipeline, &options).expect("meshing failed");
             rounds = pipeline.timings().len() / Stage::ALL.len();
             let total = start.elapsed().as_secs_f64();
             if best.as_ref().is_none_or(|b| total < b.0) {
@@ -94,7 +94,7 @@ fn main() {
             c.problems()
         );
         if let Some(q) = r.quality {
-            let range = |a: &systems::quality::AngleRange| {
+            let range = |a: &dcmesh::resources::AngleRange| {
                 format!("[{:.2}, {:.2}] ({} bad)", a.min_deg, a.max_deg, a.outside)
             };
             println!(

@@ -9,6 +9,7 @@
 pub mod adjust;
 pub mod balance;
 pub mod connect;
+pub mod contract;
 pub mod extra_minimizer;
 pub mod minimize;
 pub mod octree;

@@ -6,9 +6,21 @@
 //! normal to d = g/2. Every point off the boundary then keeps at least g/2 from it. Points on
 //! the root box never move (the box margin keeps them far from the boundary anyway).
 //!
-//! Besides the grid-point entities and the [`GridIndex`], the stage leaves a [`GridTable`]: the
-//! same points as flat arrays indexed by vertex number, which the later 2D stages read in their
-//! inner loops instead of looking entities up.
+//! # Contract
+//!
+//! - Reads: [`Domain`], [`InputBoundary`], the leaves with their [`BoundaryPiece`].
+//! - Writes: one grid-point entity per distinct leaf corner (hanging nodes included), with
+//!   [`GridPoint`], [`Position`] (adjusted), [`GridSize`], [`Sign`] and [`VertexId`]; the
+//!   [`GridIndex`] (points by key); [`VertexCount`] = the number of grid points. A rerun
+//!   despawns the previous grid first.
+//! - Numbering: grid points are mesh vertices 0..g, before any minimizer; the later stages
+//!   number their vertices after them.
+//! - Hidden cache: a [`GridTable`], the same points as flat arrays indexed by vertex number,
+//!   which the later 2D stages read in their inner loops instead of looking entities up. A
+//!   replacement need not write it: [`GridTable::refresh`] rebuilds it from the entities when
+//!   the [`GridIndex`] changed without it.
+//! - Checked after the stage ([`contract`]): every leaf corner has a grid point in the
+//!   [`GridIndex`], the index lists grid points only, and the numbering rule holds.
 
 use bevy_ecs::change_detection::Tick;
 use bevy_ecs::prelude::*;
@@ -21,6 +33,7 @@ use crate::components::{
 use crate::resources::{Domain, GridIndex, InputBoundary, VertexCount};
 
 use super::GridSample;
+use crate::systems::contract::{leaves, numbering, resource, some};
 
 /// Every grid point as plain data in a flat array, with a key -> slot map. The adjust stage
 /// puts point v in slot v; [`GridTable::refresh`] rebuilds the table from the entities when the
@@ -206,7 +219,7 @@ pub fn adjusted(
 }
 
 /// Spawns every grid point, already adjusted, and indexes it by key.
-pub fn adjust_grid_points(world: &mut World) {
+pub fn adjust_grid_points(world: &mut World) -> Result {
     let domain = *world.resource::<Domain>();
     let boundary = world.resource::<InputBoundary>().0.clone();
     // A rerun (after refinement) starts the grid afresh.
@@ -267,4 +280,35 @@ pub fn adjust_grid_points(world: &mut World) {
         generation,
         source,
     });
+    Ok(())
+}
+
+/// The contract after adjust: a grid point at every leaf corner, numbered first.
+pub fn contract(world: &mut World) -> Result<(), String> {
+    let dim = resource::<Domain>(world)?.dim;
+    let leaves = leaves(world);
+    let index = resource::<GridIndex>(world)?;
+    let missing: Vec<GridKey> = leaves
+        .iter()
+        .flat_map(|(_, key)| key.corners(dim))
+        .filter(|corner| !index.0.contains_key(corner))
+        .collect();
+    if !missing.is_empty() {
+        return Err(some(
+            missing.len(),
+            "leaf corners have no grid point in `GridIndex`",
+            missing.first(),
+        ));
+    }
+    let strays = index
+        .0
+        .values()
+        .filter(|&&e| world.get::<GridPoint>(e).is_none())
+        .count();
+    if strays > 0 {
+        return Err(format!(
+            "`GridIndex` lists {strays} entities that are not grid points"
+        ));
+    }
+    numbering(world, false)
 }

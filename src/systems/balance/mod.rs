@@ -1,6 +1,13 @@
 //! Balance stage: no two leaves that touch (across a side, an edge or a corner) differ by more
 //! than one level. The 3D octree needs this *strong* balance; the quadtree uses the same rule,
 //! which keeps a cell's polygon to at most eight vertices and its neighbours to a few shapes.
+//!
+//! # Contract
+//!
+//! - Reads: [`Domain`] (the dimension), the leaves and [`CellIndex`].
+//! - Writes: splits leaves as the refine stage does (same components, same index).
+//! - Checked after the stage ([`contract`]): the refine stage's contract, and no two touching
+//!   leaves more than one level apart.
 
 use bevy_ecs::prelude::*;
 use rayon::prelude::*;
@@ -10,10 +17,11 @@ use crate::components::{Cell, CellKey};
 use crate::resources::{CellIndex, Domain};
 
 use super::refine::split_leaves;
+use crate::systems::contract::some;
 
 /// Splits leaves until every leaf's neighbours are at most one level coarser. Runs from the
 /// deepest level up, so each level is settled once.
-pub fn balance_tree(world: &mut World) {
+pub fn balance_tree(world: &mut World) -> Result {
     let dim = world.resource::<Domain>().dim;
     let offsets = neighbor_offsets(dim);
     let deepest = {
@@ -22,39 +30,68 @@ pub fn balance_tree(world: &mut World) {
     };
     for level in (2..=deepest).rev() {
         loop {
-            let targets: Vec<Entity> = {
-                let index = world.resource::<CellIndex>();
-                let leaves: Vec<CellKey> = index
-                    .0
-                    .keys()
-                    .filter(|k| k.level == level)
-                    .copied()
-                    .collect();
-                let mut coarse: Vec<Entity> = leaves
-                    .par_iter()
-                    .flat_map_iter(|key| {
-                        offsets.iter().filter_map(move |&offset| {
-                            let wanted = key.neighbor(offset)?.ancestor(level - 1);
-                            if index.0.contains_key(&wanted) {
-                                return None;
-                            }
-                            // The leaf covering `wanted`, if it is coarser than `wanted`.
-                            (0..level - 1)
-                                .rev()
-                                .find_map(|l| index.0.get(&wanted.ancestor(l)).copied())
-                        })
-                    })
-                    .collect();
-                coarse.par_sort_unstable();
-                coarse.dedup();
-                coarse
-            };
+            let targets = too_coarse(world.resource::<CellIndex>(), level, &offsets);
             if targets.is_empty() {
                 break;
             }
             split_leaves(world, &targets);
         }
     }
+    Ok(())
+}
+
+/// The leaves more than one level coarser than a leaf of `level` they touch, sorted.
+fn too_coarse(index: &CellIndex, level: u8, offsets: &[[i32; 3]]) -> Vec<Entity> {
+    let leaves: Vec<CellKey> = index
+        .0
+        .keys()
+        .filter(|k| k.level == level)
+        .copied()
+        .collect();
+    let mut coarse: Vec<Entity> = leaves
+        .par_iter()
+        .flat_map_iter(|key| {
+            offsets.iter().filter_map(move |&offset| {
+                let wanted = key.neighbor(offset)?.ancestor(level - 1);
+                if index.0.contains_key(&wanted) {
+                    return None;
+                }
+                // The leaf covering `wanted`, if it is coarser than `wanted`.
+                (0..level - 1)
+                    .rev()
+                    .find_map(|l| index.0.get(&wanted.ancestor(l)).copied())
+            })
+        })
+        .collect();
+    coarse.par_sort_unstable();
+    coarse.dedup();
+    coarse
+}
+
+/// The contract after balance: the refine stage's, and strong balance.
+pub fn contract(world: &mut World) -> Result<(), String> {
+    super::refine::contract(world)?;
+    let dim = world.resource::<Domain>().dim;
+    let offsets = neighbor_offsets(dim);
+    let index = world.resource::<CellIndex>();
+    let deepest = index.0.keys().map(|k| k.level).max().unwrap_or(0);
+    for level in (2..=deepest).rev() {
+        let coarse = too_coarse(index, level, &offsets);
+        if !coarse.is_empty() {
+            let example = coarse
+                .first()
+                .and_then(|&e| world.get::<Cell>(e))
+                .map(|c| c.key);
+            return Err(some(
+                coarse.len(),
+                &format!(
+                    "leaf cells are more than one level coarser than a level-{level} leaf they touch"
+                ),
+                example,
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -147,7 +184,7 @@ mod tests {
                 split_leaves(&mut world, &deepest);
             }
             assert!(max_level_jump(&world, dim) > 1);
-            balance_tree(&mut world);
+            balance_tree(&mut world).unwrap();
             assert_eq!(max_level_jump(&world, dim), 1, "dim {dim}");
         }
     }

@@ -151,7 +151,7 @@ struct CellOutput {
 const NEW: u32 = 1 << 31;
 
 /// Builds all tetrahedra and the vertex array.
-pub fn connect_octree(world: &mut World) {
+pub fn connect_octree(world: &mut World) -> Result {
     let domain = *world.resource::<Domain>();
     let boundary = world.resource::<InputBoundary>().0.clone();
     let first_new = world.resource::<VertexCount>().0;
@@ -376,6 +376,7 @@ pub fn connect_octree(world: &mut World) {
         regions,
         ..Default::default()
     }));
+    Ok(())
 }
 
 /// The filler tets (m, m', e) of a cell whose sides in `mask` are coned to its extra minimizer

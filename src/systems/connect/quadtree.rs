@@ -36,7 +36,7 @@ fn region_of(sign: Sign) -> Region {
 type CellApexes = ((DVec3, u32), Option<(DVec3, u32)>, u32);
 
 /// Builds all triangles and the vertex array.
-pub fn connect_quadtree(world: &mut World) {
+pub fn connect_quadtree(world: &mut World) -> Result {
     QuadCells::refresh(world);
     let curve = world.resource::<CurveInput>().0.clone();
     let count = world.resource::<VertexCount>().0 as usize;
@@ -142,4 +142,5 @@ pub fn connect_quadtree(world: &mut World) {
         regions,
         ..Default::default()
     }));
+    Ok(())
 }

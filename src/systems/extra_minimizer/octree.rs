@@ -323,9 +323,9 @@ fn choose(sides: &[Switchable], center: DVec3, size: f64) -> Option<(DVec3, u32)
 }
 
 /// Adds extra minimizers to the lopsided boundary cells where they improve the angles.
-pub fn extra_minimizers_octree(world: &mut World) {
+pub fn extra_minimizers_octree(world: &mut World) -> Result {
     if !clear_extra_sides(world) {
-        return;
+        return Ok(());
     }
     let domain = *world.resource::<Domain>();
     let chosen: Vec<(Entity, Entity, DVec3, u32)> = {
@@ -372,6 +372,7 @@ pub fn extra_minimizers_octree(world: &mut World) {
             .collect()
     };
     spawn_extra_minimizers(world, &chosen);
+    Ok(())
 }
 
 #[cfg(test)]

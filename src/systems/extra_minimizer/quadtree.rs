@@ -270,9 +270,9 @@ enum Outcome {
 /// the boundary cells whose minimizer does not see every edge coned to it (the minimize stage
 /// leaves those when extra minimizers are on), where they make every triangle positive; such a
 /// cell that cannot be repaired is refined on the next run.
-pub fn extra_minimizers_quadtree(world: &mut World) {
+pub fn extra_minimizers_quadtree(world: &mut World) -> Result {
     if !clear_extra_sides(world) {
-        return;
+        return Ok(());
     }
     QuadCells::refresh(world);
     let domain = *world.resource::<Domain>();
@@ -351,4 +351,5 @@ pub fn extra_minimizers_quadtree(world: &mut World) {
     }
     world.resource_mut::<RefineRequests>().0.extend(refine);
     spawn_extra_minimizers(world, &chosen);
+    Ok(())
 }

@@ -132,7 +132,7 @@ fn boundary_minimizer(
 }
 
 /// Computes every leaf's minimizer and spawns it.
-pub fn minimize_octree(world: &mut World) {
+pub fn minimize_octree(world: &mut World) -> Result {
     let domain = *world.resource::<Domain>();
     let boundary = world.resource::<InputBoundary>().0.clone();
     let results: Vec<(Entity, CellKey, DVec3, bool, bool)> = {
@@ -165,4 +165,5 @@ pub fn minimize_octree(world: &mut World) {
             .collect()
     };
     spawn_minimizers(world, &results);
+    Ok(())
 }

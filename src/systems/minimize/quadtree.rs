@@ -637,7 +637,7 @@ struct Choice {
 }
 
 /// Computes every leaf's minimizer and spawns it.
-pub fn minimize_quadtree(world: &mut World) {
+pub fn minimize_quadtree(world: &mut World) -> Result {
     QuadCells::refresh(world);
     let repair = world
         .resource::<crate::resources::Settings>()
@@ -789,6 +789,7 @@ pub fn minimize_quadtree(world: &mut World) {
             .collect()
     };
     spawn_minimizers(world, &results);
+    Ok(())
 }
 
 #[cfg(test)]

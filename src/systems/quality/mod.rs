@@ -16,8 +16,21 @@
 //! Only elements below the target and their neighbourhoods are looked at. The report gives the
 //! angle range of each region before and after the stage.
 //!
-//! This module holds what both dimensions share (vertex moves, mobility, outcome); [`quadtree`]
-//! scores triangles and flips edges, [`octree`] scores tets and [`flips`] repairs them.
+//! This module holds what both dimensions share (vertex moves, mobility); [`quadtree`] scores
+//! triangles and flips edges, [`octree`] scores tets and [`flips`] repairs them.
+//!
+//! # Contract
+//!
+//! - Reads: [`MeshOutput`](crate::resources::MeshOutput), the grid points' signs and the
+//!   minimizers' kinds (which vertices may move, [`vertex_mobility`]),
+//!   [`InputBoundary`](crate::resources::InputBoundary) and
+//!   [`CurveInput`](crate::resources::CurveInput) (2D) to keep boundary vertices on the input.
+//! - Writes: [`MeshOutput`](crate::resources::MeshOutput) (same vertices, moved; elements
+//!   flipped), [`QualityOutcome`] for the report.
+//! - Optional: with no systems, or a system that does nothing, the mesh is the construction's
+//!   and the report has no quality outcome. The pipeline removes [`QualityOutcome`] before the
+//!   stage runs, so an outcome always describes the last run.
+//! - Checked after the stage ([`contract`]): the connect contract still holds.
 
 pub mod flips;
 pub mod octree;
@@ -29,6 +42,7 @@ use rayon::prelude::*;
 use smallvec::SmallVec;
 
 use crate::mesh::Mesh;
+use crate::resources::{AngleRange, QualityOutcome};
 
 /// How a vertex may move.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -39,101 +53,6 @@ pub enum Mobility {
     OnBoundary,
     /// Anywhere, as long as no element inverts.
     Free,
-}
-
-/// Smallest and largest angle over a set of elements, and how many of them have an angle
-/// outside the guaranteed range.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub struct AngleRange {
-    /// Smallest angle in degrees (+inf, written as null, without elements).
-    pub min_deg: f64,
-    /// Largest angle in degrees (-inf, written as null, without elements).
-    pub max_deg: f64,
-    /// Number of elements.
-    pub elements: usize,
-    /// Elements with an angle outside the guaranteed range.
-    pub outside: usize,
-}
-
-impl AngleRange {
-    /// The range of no element.
-    pub const EMPTY: AngleRange = AngleRange {
-        min_deg: f64::INFINITY,
-        max_deg: f64::NEG_INFINITY,
-        elements: 0,
-        outside: 0,
-    };
-
-    /// Adds an element with these extreme angles, judged against `target`.
-    pub fn add(&mut self, lo: f64, hi: f64, target: (f64, f64)) {
-        self.min_deg = self.min_deg.min(lo);
-        self.max_deg = self.max_deg.max(hi);
-        self.elements += 1;
-        self.outside += usize::from(lo < target.0 || hi > target.1);
-    }
-
-    /// The range of both sets.
-    pub fn merge(self, other: AngleRange) -> AngleRange {
-        AngleRange {
-            min_deg: self.min_deg.min(other.min_deg),
-            max_deg: self.max_deg.max(other.max_deg),
-            elements: self.elements + other.elements,
-            outside: self.outside + other.outside,
-        }
-    }
-}
-
-impl Default for AngleRange {
-    fn default() -> Self {
-        AngleRange::EMPTY
-    }
-}
-
-/// Angle ranges before and after the quality stage, per region, and what the stage changed.
-/// The stage runs before the region filter, so each range is over a whole region, which is
-/// what the output has when it keeps that region.
-#[derive(Resource, Clone, Copy, Debug, Default, serde::Serialize)]
-pub struct QualityOutcome {
-    /// Smallest and largest angle over both regions, before and after.
-    pub min_before: f64,
-    pub max_before: f64,
-    pub min_after: f64,
-    pub max_after: f64,
-    /// The interior region before and after.
-    pub interior_before: AngleRange,
-    pub interior_after: AngleRange,
-    /// The exterior region before and after.
-    pub exterior_before: AngleRange,
-    pub exterior_after: AngleRange,
-    /// Vertices moved.
-    pub moved: usize,
-    /// Edges flipped (2D), or 3-2 / 2-3 flips (3D).
-    pub flipped: usize,
-}
-
-impl QualityOutcome {
-    /// An outcome from the ranges `[interior, exterior]` before and after (the overall fields
-    /// follow from them).
-    pub fn from_ranges(
-        before: [AngleRange; 2],
-        after: [AngleRange; 2],
-        moved: usize,
-        flipped: usize,
-    ) -> Self {
-        let (b, a) = (before[0].merge(before[1]), after[0].merge(after[1]));
-        QualityOutcome {
-            min_before: b.min_deg,
-            max_before: b.max_deg,
-            min_after: a.min_deg,
-            max_after: a.max_deg,
-            interior_before: before[0],
-            interior_after: after[0],
-            exterior_before: before[1],
-            exterior_after: after[1],
-            moved,
-            flipped,
-        }
-    }
 }
 
 /// Vertex-to-element adjacency in compressed rows.
@@ -364,4 +283,9 @@ pub fn vertex_mobility(world: &mut World, count: usize) -> Vec<Mobility> {
         }
     }
     mobility
+}
+
+/// The contract after quality: the connect stage's, on the improved mesh.
+pub fn contract(world: &mut World) -> Result<(), String> {
+    super::connect::contract(world)
 }

@@ -4,8 +4,9 @@
 use bevy_ecs::prelude::*;
 
 use crate::mesh::{Region, TetMesh};
+use crate::resources::{AngleRange, QualityOutcome};
 use crate::resources::{InputBoundary, MeshOutput};
-use crate::systems::quality::{AngleRange, Mobility, QualityOutcome, improve, vertex_mobility};
+use crate::systems::quality::{Mobility, improve, vertex_mobility};
 
 use crate::geometry::angles::{dihedral_score, orient3};
 
@@ -43,7 +44,7 @@ pub const QUALITY_SWEEPS: usize = 3;
 pub const QUALITY_ROUNDS: usize = 3;
 
 /// Lifts tets outside [12.04°, 129.25°] (with a margin) by moving their vertices.
-pub fn quality_octree(world: &mut World) {
+pub fn quality_octree(world: &mut World) -> Result {
     let boundary = world.resource::<InputBoundary>().0.clone();
     let mut mesh = std::mem::take(&mut world.resource_mut::<MeshOutput<4>>().0);
     let mut mobility = vertex_mobility(world, mesh.vertices.len());
@@ -99,6 +100,7 @@ pub fn quality_octree(world: &mut World) {
     let after = dihedral_ranges(&mesh);
     world.insert_resource(QualityOutcome::from_ranges(before, after, moved, flips));
     world.resource_mut::<MeshOutput<4>>().0 = mesh;
+    Ok(())
 }
 
 /// Only vertices where the two regions meet must stay on the surface; a surface vertex whose

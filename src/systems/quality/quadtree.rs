@@ -947,7 +947,7 @@ pub fn improve_triangles_with_ranges(
 
 /// The 2D quality system: improves triangles outside [19.47°, 141.06°] (with a margin) by
 /// region-preserving flips and vertex moves, and records the ranges before and after.
-pub fn quality_quadtree(world: &mut World) {
+pub fn quality_quadtree(world: &mut World) -> Result {
     let curve = world.resource::<crate::resources::CurveInput>().0.clone();
     let mut mesh = std::mem::take(&mut world.resource_mut::<crate::resources::MeshOutput<3>>().0);
     let mobility = vertex_mobility(world, mesh.vertices.len());
@@ -955,6 +955,7 @@ pub fn quality_quadtree(world: &mut World) {
         improve_triangles_with_ranges(&mut mesh, &mobility, &curve, TARGET, ROUNDS);
     world.insert_resource(QualityOutcome::from_ranges(before, after, moved, flipped));
     world.resource_mut::<crate::resources::MeshOutput<3>>().0 = mesh;
+    Ok(())
 }
 
 #[cfg(test)]

@@ -3,6 +3,20 @@
 //! The splitting machinery (children inherit the boundary primitives of their parent that
 //! meet them) is shared by both dimensions; what makes a cell crowded is not: see [`quadtree`]
 //! and [`octree`].
+//!
+//! # Contract
+//!
+//! - Reads: [`Settings`](crate::resources::Settings), [`Domain`], [`InputBoundary`] and
+//!   [`CurveInput`](crate::resources::CurveInput) (2D) or
+//!   [`SolidInput`](crate::resources::SolidInput) (3D); [`RefineRequests`] (cells a later
+//!   stage of the previous run found too coarse), which it empties.
+//! - Writes: the leaf cells, one entity each with [`Cell`], [`BoundaryPiece`] (the input
+//!   primitives meeting the cell) and [`CellMinimizers`] set to [`PENDING_MINIMIZERS`] (a
+//!   placeholder until the minimize stage); [`CellIndex`], the leaves by key. Only leaves are
+//!   entities: a split cell is despawned. A rerun keeps the tree and splits what is still too
+//!   coarse.
+//! - Checked after the stage ([`contract`]): there are leaves, each has a
+//!   [`BoundaryPiece`], [`CellIndex`] lists exactly them, and they tile the root cell.
 
 pub mod octree;
 pub mod quadtree;
@@ -11,9 +25,11 @@ use bevy_ecs::prelude::*;
 use rayon::prelude::*;
 use smallvec::SmallVec;
 
+use crate::components::keys::ROOT_UNITS;
 use crate::components::{BoundaryPiece, Cell, CellKey, CellMinimizers};
 use crate::geometry::Boundary;
 use crate::resources::{CellIndex, Domain, InputBoundary, RefineRequests};
+use crate::systems::contract::{leaves, resource, some};
 
 /// The minimizer link a cell has until the minimize stage gives it its minimizers.
 pub const PENDING_MINIMIZERS: CellMinimizers = CellMinimizers {
@@ -153,4 +169,52 @@ pub fn refine_with(world: &mut World, crowded: impl Fn(CellKey, &[u32]) -> bool 
         }
         frontier = split_leaves(world, &to_split);
     }
+}
+
+/// The contract after refine and balance: leaves with their primitives, indexed, tiling the
+/// root.
+pub fn contract(world: &mut World) -> Result<(), String> {
+    let dim = resource::<Domain>(world)?.dim;
+    let leaves = leaves(world);
+    if leaves.is_empty() {
+        return Err("no leaf cells (entities with `Cell`)".into());
+    }
+    let bare: Vec<CellKey> = leaves
+        .iter()
+        .filter(|&&(e, _)| world.get::<BoundaryPiece>(e).is_none())
+        .map(|&(_, k)| k)
+        .collect();
+    if !bare.is_empty() {
+        return Err(some(
+            bare.len(),
+            "leaf cells lack `BoundaryPiece`",
+            bare.first(),
+        ));
+    }
+    let index = resource::<CellIndex>(world)?;
+    let unindexed: Vec<CellKey> = leaves
+        .iter()
+        .filter(|&&(e, k)| index.0.get(&k) != Some(&e))
+        .map(|&(_, k)| k)
+        .collect();
+    if !unindexed.is_empty() || index.0.len() != leaves.len() {
+        return Err(format!(
+            "`CellIndex` has {} entries for {} leaf cells; {}",
+            index.0.len(),
+            leaves.len(),
+            some(unindexed.len(), "leaves are not indexed", unindexed.first())
+        ));
+    }
+    let covered: u128 = leaves
+        .iter()
+        .map(|(_, k)| u128::from(k.size()).pow(dim as u32))
+        .sum();
+    let root = u128::from(ROOT_UNITS).pow(dim as u32);
+    if covered != root {
+        return Err(format!(
+            "the leaf cells cover {:.6} times the root cell instead of tiling it",
+            covered as f64 / root as f64
+        ));
+    }
+    Ok(())
 }

@@ -113,7 +113,7 @@ pub const TOPOLOGY_EXTRA_LEVELS: u8 = 0;
 /// boundary cell when its ERROR exceeds the tolerance (relative to the bounding-box diagonal)
 /// or its surface is not planar; up to [`TOPOLOGY_EXTRA_LEVELS`] beyond `max_level`, split a
 /// cell that two separate surface pieces pass through.
-pub fn refine_octree(world: &mut World) {
+pub fn refine_octree(world: &mut World) -> Result {
     let settings = world.resource::<Settings>().0.clone();
     let domain = *world.resource::<Domain>();
     let solid = world.resource::<SolidInput>().0.clone();
@@ -145,6 +145,7 @@ pub fn refine_octree(world: &mut World) {
         let (lo, _) = domain.cell_box(key);
         feature_error(&solid, lo, domain.cell_size(key), threshold) > threshold
     });
+    Ok(())
 }
 
 #[cfg(test)]

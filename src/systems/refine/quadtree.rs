@@ -18,7 +18,7 @@ pub const TOPOLOGY_EXTRA_LEVELS: u8 = 6;
 /// stage's snapping and pushing) forms more than one piece: two curves, or one curve passing
 /// twice (a narrow region). Also split below `min_level`; the size rule stops at `max_level`,
 /// the topology rule [`TOPOLOGY_EXTRA_LEVELS`] later.
-pub fn refine_quadtree(world: &mut World) {
+pub fn refine_quadtree(world: &mut World) -> Result {
     let settings = world.resource::<Settings>().0.clone();
     let domain = *world.resource::<Domain>();
     let curve = world.resource::<CurveInput>().0.clone();
@@ -58,6 +58,7 @@ pub fn refine_quadtree(world: &mut World) {
             curve_pieces(&curve, near) > 1
         })
     });
+    Ok(())
 }
 
 /// Number of separate pieces of curve among `segments` (sorted or not): runs of consecutive
