@@ -26,6 +26,7 @@ pub mod tri;
 
 pub use bevy_ecs;
 pub use error::{Error, Result};
+pub use geometry::angles::{TET_MAX_DIHEDRAL, TET_MIN_DIHEDRAL, TRI_MAX_ANGLE, TRI_MIN_ANGLE};
 pub use geometry::contour::{Contour, Segment};
 pub use geometry::curve::Curve;
 pub use glam;
@@ -33,12 +34,3 @@ pub use mesh::{BoundaryFacets, Mesh, Region, TetMesh, TriMesh};
 pub use options::{InsideTest, Options, ProgressHook, RegionMode, RegionSelection};
 pub use pipeline::{Pipeline, Stage, StageTiming};
 pub use report::{MeshResult, Report};
-
-/// Smallest triangle angle the 2D method guarantees on smooth curves, in degrees.
-pub const TRI_MIN_ANGLE: f64 = 19.47;
-/// Largest triangle angle the 2D method guarantees on smooth curves, in degrees.
-pub const TRI_MAX_ANGLE: f64 = 141.06;
-/// Smallest dihedral angle the 3D method aims for on smooth surfaces, in degrees.
-pub const TET_MIN_DIHEDRAL: f64 = 12.04;
-/// Largest dihedral angle the 3D method aims for on smooth surfaces, in degrees.
-pub const TET_MAX_DIHEDRAL: f64 = 129.25;

@@ -4,13 +4,13 @@
 use bevy_ecs::prelude::*;
 use glam::DVec3;
 
-use crate::check::signed_measure;
 use crate::components::{Cell, CellKey, GridPoint, Minimizer, VertexId};
 use crate::error::{Error, Result};
 use crate::mesh::{Mesh, Region};
 use crate::options::{Options, RegionMode, RegionSelection};
 use crate::pipeline::{Pipeline, Stage};
 use crate::regions::{EXTERIOR_TAG, Materials};
+use crate::geometry::angles::signed_measure;
 use crate::report::MeshResult;
 use crate::resources::{CellIndex, Domain, InputBoundary, MeshOutput, RefineRequests, Settings};
 use crate::resources::QualityOutcome;

@@ -55,7 +55,8 @@ impl<const N: usize> MeshResult<N> {
     /// bounding-box diagonal.
     pub fn hausdorff_rel(&self) -> f64 {
         let (lo, hi) = self.boundary.bounds();
-        self.boundary.hausdorff(&self.interface_faces()) / (hi - lo).length()
+        crate::geometry::hausdorff::to_boundary(self.boundary.as_ref(), &self.interface_faces())
+            / (hi - lo).length()
     }
 
     /// The JSON report.

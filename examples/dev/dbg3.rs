@@ -112,8 +112,9 @@ fn main() {
     let mut hist = std::collections::BTreeMap::new();
     for (t, (tri, region)) in mesh.elements.iter().zip(&mesh.regions).enumerate() {
         let [a, b, c] = tri.map(|v| mesh.vertices[v as usize]);
-        let mn = dcmesh::geometry::angles::min_angle_2d(a, b, c);
-        let mx = dcmesh::geometry::angles::max_angle_2d(a, b, c);
+        let angles = dcmesh::geometry::angles::triangle_angles(a, b, c);
+        let mn = angles.iter().copied().fold(f64::INFINITY, f64::min);
+        let mx = angles.iter().copied().fold(0.0, f64::max);
         if mn < TRI_MIN_ANGLE || mx > TRI_MAX_ANGLE {
             let mut k: Vec<String> = tri.iter().map(|&v| kind(v)).collect();
             k.sort();

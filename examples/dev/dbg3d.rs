@@ -65,7 +65,7 @@ fn main() {
     let mut shown = 0;
     for t in &mesh.elements {
         let pts = t.map(|v| mesh.vertices[v as usize]);
-        if check::signed_measure(pts) <= 0.0 {
+        if dcmesh::geometry::angles::signed_measure(pts) <= 0.0 {
             let mut k: Vec<String> = t
                 .iter()
                 .map(|v| kinds.get(v).cloned().unwrap_or("N".into()))

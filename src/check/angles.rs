@@ -2,9 +2,9 @@
 
 use std::sync::LazyLock;
 
+use crate::geometry::angles::angle_between;
 use glam::DVec3;
 use rayon::prelude::*;
-use robust::{Coord, Coord3D, orient2d, orient3d};
 use serde::Serialize;
 
 use crate::mesh::Mesh;
@@ -222,68 +222,6 @@ impl AngleAcc {
 // ---------------------------------------------------------------------------------------------
 // Geometry of one element
 // ---------------------------------------------------------------------------------------------
-
-/// Signed area (N = 3, in the xy plane) or volume (N = 4) of a simplex. The sign is exact
-/// (adaptive-precision predicates); NaN when a coordinate is not finite.
-pub fn signed_measure<const N: usize>(points: [DVec3; N]) -> f64 {
-    measure_of(&points)
-}
-
-#[inline]
-pub(super) fn measure_of<const N: usize>(points: &[DVec3; N]) -> f64 {
-    supported!(N);
-    let p: &[DVec3] = points;
-    if !p.iter().all(|q| q.is_finite()) {
-        return f64::NAN;
-    }
-    if N == 3 {
-        let c = |q: DVec3| Coord { x: q.x, y: q.y };
-        0.5 * orient2d(c(p[0]), c(p[1]), c(p[2]))
-    } else {
-        let c = |q: DVec3| Coord3D {
-            x: q.x,
-            y: q.y,
-            z: q.z,
-        };
-        // robust::orient3d is positive when d lies below the plane of a, b, c seen
-        // counter-clockwise from above: the opposite of the usual right-handed volume.
-        -orient3d(c(p[0]), c(p[1]), c(p[2]), c(p[3])) / 6.0
-    }
-}
-
-#[inline]
-pub(super) fn angle_between(u: DVec3, v: DVec3) -> f64 {
-    u.cross(v).length().atan2(u.dot(v))
-}
-
-/// Corner angles of a triangle in degrees, at `a`, `b` and `c`.
-pub fn triangle_angles(a: DVec3, b: DVec3, c: DVec3) -> [f64; 3] {
-    [
-        angle_between(b - a, c - a).to_degrees(),
-        angle_between(c - b, a - b).to_degrees(),
-        angle_between(a - c, b - c).to_degrees(),
-    ]
-}
-
-/// Dihedral angles of a tetrahedron in degrees, at the edges ab, ac, ad, bc, bd, cd (in this
-/// order). Independent of the orientation.
-pub fn dihedral_angles(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> [f64; 6] {
-    // Normal of the face opposite each vertex, all outward for a positive tetrahedron (all
-    // inward for a negative one, which leaves the angles between them unchanged).
-    let na = (c - b).cross(d - b);
-    let nb = (d - a).cross(c - a);
-    let nc = (b - a).cross(d - a);
-    let nd = (c - a).cross(b - a);
-    let dihedral = |u: DVec3, v: DVec3| (std::f64::consts::PI - angle_between(u, v)).to_degrees();
-    [
-        dihedral(nc, nd), // ab
-        dihedral(nb, nd), // ac
-        dihedral(nb, nc), // ad
-        dihedral(na, nd), // bc
-        dihedral(na, nc), // bd
-        dihedral(na, nb), // cd
-    ]
-}
 
 /// Adds the corner angles (N = 3) or dihedral angles (N = 4) of an element; nothing when a
 /// coordinate is not finite.

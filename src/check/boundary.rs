@@ -48,7 +48,7 @@ pub fn boundary_triangles(mesh: &TetMesh, region: Region) -> Vec<[u32; 3]> {
     boundary_tuples(mesh, region)
 }
 
-/// [`boundary_edges`] as point pairs in the xy plane, e.g. for [`hausdorff_2d`].
+/// [`boundary_edges`] as point pairs in the xy plane.
 pub fn boundary_segments(mesh: &TriMesh, region: Region) -> Vec<[DVec2; 2]> {
     boundary_edges(mesh, region)
         .into_iter()
@@ -56,7 +56,7 @@ pub fn boundary_segments(mesh: &TriMesh, region: Region) -> Vec<[DVec2; 2]> {
         .collect()
 }
 
-/// [`boundary_triangles`] as points, e.g. for [`hausdorff_3d`].
+/// [`boundary_triangles`] as points.
 pub fn boundary_surface(mesh: &TetMesh, region: Region) -> Vec<[DVec3; 3]> {
     boundary_triangles(mesh, region)
         .into_iter()

@@ -22,18 +22,23 @@
 //! Angles (triangle corners in 2D, tetrahedron dihedrals in 3D) are gathered as statistics
 //! ([`AngleStats`]) and never make a mesh invalid.
 //!
-//! [`hausdorff_2d`] and [`hausdorff_3d`] measure how far a mesh boundary is from the input.
+//! The checker is an oracle independent of the mesher on purpose: it shares the element
+//! measure and angle formulas ([`crate::geometry::angles`], exact predicates) but none of the
+//! mesher's indexes or construction code, and needs none (faces are matched by sorting their
+//! keys). How far a mesh is from its input is measured in [`crate::geometry::hausdorff`].
 
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::geometry::angles::{TET_MAX_DIHEDRAL, TET_MIN_DIHEDRAL, TRI_MAX_ANGLE, TRI_MIN_ANGLE};
+pub use crate::geometry::angles::{dihedral_angles, signed_measure, triangle_angles};
 use crate::mesh::Mesh;
 
 /// Angle range the 2D method aims for (degrees, `DESIGN.md` §3 item 5).
-pub const TARGET_ANGLES_2D: (f64, f64) = (19.47, 141.06);
+pub const TARGET_ANGLES_2D: (f64, f64) = (TRI_MIN_ANGLE, TRI_MAX_ANGLE);
 /// Dihedral angle range the 3D method aims for (degrees, `DESIGN.md` §3 item 5).
-pub const TARGET_ANGLES_3D: (f64, f64) = (12.04, 129.25);
+pub const TARGET_ANGLES_3D: (f64, f64) = (TET_MIN_DIHEDRAL, TET_MAX_DIHEDRAL);
 /// Largest accepted [`MeshCheck::tiling_error`] (relative).
 pub const TILING_TOLERANCE: f64 = 1e-9;
 /// A vertex lies on a plane of the root box when it is this close to it, relative to the box
@@ -65,7 +70,6 @@ mod faces;
 #[cfg(test)]
 mod tests;
 
-pub use crate::geometry::hausdorff::{hausdorff_2d, hausdorff_3d};
 pub use angles::*;
 pub use boundary::*;
 pub use faces::pinched_vertices;
@@ -359,7 +363,7 @@ pub fn check<const N: usize>(
                 };
                 let r = region_index(region_of(mesh, e));
                 acc.count[r] += 1;
-                let measure = measure_of(&points);
+                let measure = signed_measure(points);
                 if measure.is_nan() || measure <= 0.0 {
                     acc.non_positive += 1;
                     acc.first_non_positive.get_or_insert(e);

@@ -4,7 +4,8 @@ use robust::{Coord, orient2d};
 
 use super::*;
 
-use crate::geometry::hausdorff::point_segment_distance2;
+use crate::geometry::curve::closest_on_segment;
+use crate::geometry::hausdorff::hausdorff;
 use crate::mesh::{Region, TetMesh, TriMesh};
 
 fn tri(vertices: Vec<DVec3>, elements: Vec<[u32; 3]>) -> TriMesh {
@@ -249,7 +250,10 @@ fn square_annulus() -> TriMesh {
 fn distance_to_inner_square(p: DVec3) -> f64 {
     let corners = [v2(1.0, 1.0), v2(2.0, 1.0), v2(2.0, 2.0), v2(1.0, 2.0)].map(|c| c.truncate());
     (0..4)
-        .map(|i| point_segment_distance2(p.truncate(), corners[i], corners[(i + 1) % 4]).sqrt())
+        .map(|i| {
+            let q = p.truncate();
+            q.distance(closest_on_segment(q, corners[i], corners[(i + 1) % 4]))
+        })
         .fold(f64::INFINITY, f64::min)
 }
 
@@ -807,7 +811,8 @@ fn speed_on_a_million_tets() {
     let surface = boundary_surface(&mesh, Region::Interior);
     let boundary_time = started.elapsed().as_secs_f64();
     let started = std::time::Instant::now();
-    let h = hausdorff_3d(&surface, &surface);
+    let faces: Vec<Vec<DVec3>> = surface.iter().map(|t| t.to_vec()).collect();
+    let h = hausdorff(&faces, &faces);
     let hausdorff_time = started.elapsed().as_secs_f64();
     println!(
         "{} tets ({} vertices, built in {:.2?}, {} threads): check {:.3} s ({:.0} ns/tet), \

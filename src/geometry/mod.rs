@@ -11,6 +11,7 @@ pub mod surface;
 pub mod winding;
 
 use glam::DVec3;
+use smallvec::SmallVec;
 
 /// The closest boundary point to a query.
 #[derive(Clone, Copy, Debug)]
@@ -39,9 +40,8 @@ pub trait Boundary: Send + Sync + 'static {
     fn primitive_meets_box(&self, primitive: u32, lo: DVec3, hi: DVec3) -> bool;
     /// Lower and upper corner of the bounding box.
     fn bounds(&self) -> (DVec3, DVec3);
-    /// Symmetric Hausdorff distance between the boundary and mesh faces (segments in 2D,
-    /// triangles in 3D, as point lists), absolute.
-    fn hausdorff(&self, faces: &[Vec<DVec3>]) -> f64;
+    /// The points of a primitive: a segment's two ends, a triangle's three corners.
+    fn primitive(&self, primitive: u32) -> SmallVec<[DVec3; 3]>;
     /// The closed component (loop, connected surface) of every primitive, numbered from 0 in
     /// input order, and the number of components.
     fn primitive_components(&self) -> (Vec<u32>, usize) {
@@ -101,12 +101,9 @@ impl Boundary for curve::Curve {
         (self.min.extend(0.0), self.max.extend(0.0))
     }
 
-    fn hausdorff(&self, faces: &[Vec<DVec3>]) -> f64 {
-        let segments: Vec<[glam::DVec2; 2]> = faces
-            .iter()
-            .map(|f| [f[0].truncate(), f[1].truncate()])
-            .collect();
-        hausdorff::hausdorff_2d(&segments, &self.loops())
+    fn primitive(&self, primitive: u32) -> SmallVec<[DVec3; 3]> {
+        let (a, b) = self.segment(primitive);
+        smallvec::smallvec![a.extend(0.0), b.extend(0.0)]
     }
 
     fn primitive_components(&self) -> (Vec<u32>, usize) {

@@ -208,9 +208,8 @@ impl Boundary for Solid {
         (self.min, self.max)
     }
 
-    fn hausdorff(&self, faces: &[Vec<DVec3>]) -> f64 {
-        let mesh: Vec<[DVec3; 3]> = faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
-        crate::geometry::hausdorff::hausdorff_3d(&mesh, &self.corners)
+    fn primitive(&self, primitive: u32) -> smallvec::SmallVec<[DVec3; 3]> {
+        smallvec::SmallVec::from_slice(&self.corners[primitive as usize])
     }
 
     fn primitive_components(&self) -> (Vec<u32>, usize) {

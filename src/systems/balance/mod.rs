@@ -131,8 +131,8 @@ mod tests {
         fn bounds(&self) -> (glam::DVec3, glam::DVec3) {
             (glam::DVec3::ZERO, glam::DVec3::ONE)
         }
-        fn hausdorff(&self, _: &[Vec<glam::DVec3>]) -> f64 {
-            0.0
+        fn primitive(&self, _: u32) -> smallvec::SmallVec<[glam::DVec3; 3]> {
+            smallvec::SmallVec::new()
         }
     }
 

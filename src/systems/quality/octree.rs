@@ -21,7 +21,7 @@ pub fn dihedral_ranges(mesh: &TetMesh) -> [AngleRange; 2] {
             || [AngleRange::EMPTY; 2],
             |mut ranges, (t, region)| {
                 let [a, b, c, d] = t.map(|v| mesh.vertices[v as usize]);
-                let angles = crate::check::dihedral_angles(a, b, c, d);
+                let angles = crate::geometry::angles::dihedral_angles(a, b, c, d);
                 let lo = angles.iter().copied().fold(180.0, f64::min);
                 let hi = angles.iter().copied().fold(0.0, f64::max);
                 ranges[usize::from(*region == Region::Exterior)].add(lo, hi, target);
