@@ -1,3 +1,8 @@
+//! Development harness for sharp-edged 3D inputs: a box, the same box rotated, and the bunny
+//! of `../shared/data` (outside the repository: run from a checkout next to `shared/`).
+//!
+//! `cad3d [max-level]`; switches as in `examples/dev/README.md` (`NOQ`, `NOX`).
+
 use dcmesh::geometry::surface::{Surface, shapes};
 use dcmesh::*;
 use glam::{DMat3, DVec3};
@@ -28,6 +33,8 @@ fn main() {
         let options = Options {
             region: RegionSelection::Both,
             max_level: level,
+            quality: std::env::var("NOQ").is_err(),
+            extra_minimizers: std::env::var("NOX").is_err(),
             ..Options::tet()
         };
         let t = std::time::Instant::now();

@@ -4,7 +4,8 @@
 //! on a sharp corner of the input. Then a histogram of the kinds, and for each bad triangle its
 //! neighbours' regions (`=` same region, `|` other region, `#` root box).
 //!
-//! `dbg3 [shape|file] [max-level] [extra 0/1]`; `NOQ=1` disables the quality stage.
+//! `dbg3 [shape|file] [max-level]`; switches as in `examples/dev/README.md` (`NOQ`, `NOX`,
+//! and the dumps `POINT=x,y`, `CELLS`, `PINCH`, `HAUS`).
 
 use dcmesh::components::*;
 use dcmesh::*;
@@ -16,11 +17,10 @@ fn main() {
         .nth(2)
         .map(|s| s.parse().unwrap())
         .unwrap_or(10);
-    let extra = std::env::args().nth(3).map(|s| s == "1").unwrap_or(true);
     let options = Options {
         region: RegionSelection::Both,
         max_level: level,
-        extra_minimizers: extra,
+        extra_minimizers: std::env::var("NOX").is_err(),
         quality: std::env::var("NOQ").is_err(),
         ..Options::tri()
     };

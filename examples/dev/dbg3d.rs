@@ -1,6 +1,11 @@
+//! Prints the tets of a 3D mesh that are inverted or outside the dihedral range.
+//!
+//! `dbg3d [max-level] [box|rbox|...]`; switches as in `examples/dev/README.md` (`NOQ`, `NOX`).
+
 use dcmesh::components::*;
 use dcmesh::geometry::surface::shapes;
 use dcmesh::*;
+
 fn main() {
     let level: u8 = std::env::args()
         .nth(1)
@@ -10,7 +15,8 @@ fn main() {
         region: RegionSelection::Both,
         max_level: level,
         min_level: 3,
-        quality: std::env::var("Q").is_ok(),
+        quality: std::env::var("NOQ").is_err(),
+        extra_minimizers: std::env::var("NOX").is_err(),
         ..Options::tet()
     };
     let surface = match std::env::args().nth(2) {

@@ -1,3 +1,8 @@
+//! Development harness for the 3D mesher: meshes a sphere and a torus with both regions and
+//! prints validity, dihedral ranges per region, the quality stage's before/after and timings.
+//!
+//! `dev3d [max-level]`; switches as in `examples/dev/README.md` (`NOQ`, `NOX`).
+
 use dcmesh::geometry::surface::shapes;
 use dcmesh::*;
 use glam::DVec3;
@@ -10,6 +15,7 @@ fn main() {
         max_level: level,
         min_level: 3.min(level),
         quality: std::env::var("NOQ").is_err(),
+        extra_minimizers: std::env::var("NOX").is_err(),
         ..Options::tet()
     };
     let cases = vec![

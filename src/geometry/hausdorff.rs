@@ -1,6 +1,7 @@
 //! Hausdorff distances between a mesh boundary and the input: faces (segments in 2D,
-//! triangles in 3D, as point lists) are sampled and measured against the other side's faces
-//! through the triangle hierarchy of [`SurfaceIndex`] (segments are flat triangles there).
+//! triangles in 3D, as point lists) are sampled and measured against the other side: the input
+//! through its own index ([`Boundary::distance`]), mesh faces through the triangle hierarchy
+//! of [`SurfaceIndex`] (segments are flat triangles there).
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -14,12 +15,22 @@ const MAX_SEGMENT_SAMPLES: f64 = (1 << 22) as f64;
 const MAX_SAMPLES_PER_SEGMENT: f64 = 1024.0;
 
 /// Symmetric Hausdorff distance between mesh faces and the input boundary's primitives,
-/// absolute.
+/// absolute, sampled as in [`hausdorff`]. The input side is measured with the boundary's own
+/// index.
 pub fn to_boundary(boundary: &dyn Boundary, faces: &[Vec<DVec3>]) -> f64 {
     let input: Vec<Vec<DVec3>> = (0..boundary.primitive_count() as u32)
         .map(|i| boundary.primitive(i).to_vec())
         .collect();
-    hausdorff(faces, &input)
+    if faces.is_empty() || input.is_empty() {
+        return hausdorff(faces, &input);
+    }
+    let spacing = segment_spacing(faces, &input);
+    let mesh = index(faces);
+    directed(faces, &|p| boundary.distance(p), spacing).max(directed(
+        &input,
+        &|p| mesh.closest_point(p).distance,
+        spacing,
+    ))
 }
 
 /// Symmetric Hausdorff distance between two sets of faces, each a segment (two points) or a
@@ -33,15 +44,24 @@ pub fn hausdorff(a: &[Vec<DVec3>], b: &[Vec<DVec3>]) -> f64 {
         (true, false) | (false, true) => return f64::INFINITY,
         _ => {}
     }
-    let segment = |f: &&Vec<DVec3>| f.len() == 2;
+    let spacing = segment_spacing(a, b);
+    let (to_b, to_a) = (index(b), index(a));
+    directed(a, &|p| to_b.closest_point(p).distance, spacing).max(directed(
+        b,
+        &|p| to_a.closest_point(p).distance,
+        spacing,
+    ))
+}
+
+/// Sample spacing on segments: 1/8 of the mean segment length of both sides.
+fn segment_spacing(a: &[Vec<DVec3>], b: &[Vec<DVec3>]) -> f64 {
     let (count, total) = a
         .par_iter()
         .chain(b)
-        .filter(segment)
+        .filter(|f| f.len() == 2)
         .map(|f| (1usize, f[0].distance(f[1])))
         .reduce(|| (0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1));
-    let spacing = total / count.max(1) as f64 / 8.0;
-    directed(a, &index(b), spacing).max(directed(b, &index(a), spacing))
+    total / count.max(1) as f64 / 8.0
 }
 
 /// The faces as a surface index (a segment is the flat triangle a, b, b).
@@ -57,8 +77,8 @@ fn index(faces: &[Vec<DVec3>]) -> SurfaceIndex {
     SurfaceIndex::new(&Surface::new(vertices, triangles))
 }
 
-/// Largest distance from the samples of `from` to the faces of `to`.
-fn directed(from: &[Vec<DVec3>], to: &SurfaceIndex, spacing: f64) -> f64 {
+/// Largest distance from the samples of `from` to the other side.
+fn directed(from: &[Vec<DVec3>], distance: &(dyn Fn(DVec3) -> f64 + Sync), spacing: f64) -> f64 {
     let pieces = |f: &Vec<DVec3>, spacing: f64| -> usize {
         let n = f[0].distance(f[1]) / spacing;
         if n.is_finite() {
@@ -76,11 +96,8 @@ fn directed(from: &[Vec<DVec3>], to: &SurfaceIndex, spacing: f64) -> f64 {
     if samples as f64 > MAX_SEGMENT_SAMPLES {
         spacing *= samples as f64 / MAX_SEGMENT_SAMPLES;
     }
-    let farthest = |points: &mut dyn Iterator<Item = DVec3>| {
-        points
-            .map(|p| to.closest_point(p).distance)
-            .fold(0.0, f64::max)
-    };
+    let farthest =
+        |points: &mut dyn Iterator<Item = DVec3>| points.map(distance).fold(0.0, f64::max);
     from.par_iter()
         .map(|f| match f[..] {
             [a, b] => {
