@@ -30,7 +30,7 @@ pub struct MeshResult<const N: usize> {
 }
 
 impl<const N: usize> MeshResult<N> {
-    /// Checks DESIGN.md §3 invariants 1-4: boundary vertices must lie within 1e-9 of the
+    /// Checks docs/method.md §3 invariants 1-4: boundary vertices must lie within 1e-9 of the
     /// input's bounding-box diagonal.
     pub fn check(&self) -> MeshCheck {
         let (lo, hi) = self.boundary.bounds();

@@ -1,4 +1,4 @@
-//! Integration tests of the 2D mesher on smooth analytic curves (DESIGN.md §3).
+//! Integration tests of the 2D mesher on smooth analytic curves (docs/method.md §3).
 //!
 //! Every mesh made here goes through `MeshResult::check()` and `assert_valid()` (invariants
 //! 1-4). The angle bounds of invariant 5 are asserted in their own tests (`*_angles`), so that a

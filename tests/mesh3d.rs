@@ -1,4 +1,4 @@
-//! The 3D mesher on closed test surfaces (tests/shapes3d): DESIGN.md §3 invariants 1-4 on
+//! The 3D mesher on closed test surfaces (tests/shapes3d): docs/method.md §3 invariants 1-4 on
 //! every mesh, interior volumes against the analytic ones, and the dihedral angles.
 //!
 //! Each case (shape × level, `Options::tet()`, region `Both`) is a module with:
@@ -636,7 +636,7 @@ fn measure_all() {
     }
 }
 
-/// Extra minimizers (paper §4, DESIGN.md §2): on smooth shapes the stage inserts some, every
+/// Extra minimizers (paper §4, docs/method.md §2): on smooth shapes the stage inserts some, every
 /// mesh stays valid, and the construction (before the quality stage) has fewer tets outside
 /// [12.04°, 129.25°] than without them. A no-op stage fails this.
 #[test]

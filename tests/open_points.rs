@@ -1,4 +1,4 @@
-//! Tests for the points the paper leaves open (DESIGN.md §2b; the rules chosen are in
+//! Tests for the points the paper leaves open (docs/method.md §2b; the rules chosen are in
 //! docs/design.md). Each builds the configuration that broke the literal reading.
 
 use dcmesh::components::{GridKey, Sign};

@@ -1,6 +1,6 @@
 //! Property test: random smooth star-shaped curves (`shapes::fourier`), randomly rotated,
 //! scaled and moved, meshed with both regions. Every mesh must satisfy invariants 1-4 of
-//! DESIGN.md §3; the angle range (invariant 5) is checked over all cases at the end, and the
+//! docs/method.md §3; the angle range (invariant 5) is checked over all cases at the end, and the
 //! worst angles seen are printed (`cargo test --release --test proptest2d -- --nocapture`).
 
 use std::f64::consts::TAU;

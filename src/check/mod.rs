@@ -1,6 +1,6 @@
 //! Mesh invariant checker and quality statistics.
 //!
-//! [`check`] verifies the invariants of `DESIGN.md` §3 on a [`TriMesh`] or a [`TetMesh`] and
+//! [`check`] verifies the invariants of `docs/method.md` §3 on a [`TriMesh`](crate::TriMesh) or a [`TetMesh`](crate::TetMesh) and
 //! gathers the numbers the quality report prints. Every test and benchmark runs it on the meshes
 //! it makes; [`MeshCheck::assert_valid`] turns any broken invariant into a panic that lists them.
 //!
@@ -35,9 +35,9 @@ use crate::geometry::angles::{TET_MAX_DIHEDRAL, TET_MIN_DIHEDRAL, TRI_MAX_ANGLE,
 pub use crate::geometry::angles::{dihedral_angles, signed_measure, triangle_angles};
 use crate::mesh::Mesh;
 
-/// Angle range the 2D method aims for (degrees, `DESIGN.md` §3 item 5).
+/// Angle range the 2D method aims for (degrees, `docs/method.md` §3 item 5).
 pub const TARGET_ANGLES_2D: (f64, f64) = (TRI_MIN_ANGLE, TRI_MAX_ANGLE);
-/// Dihedral angle range the 3D method aims for (degrees, `DESIGN.md` §3 item 5).
+/// Dihedral angle range the 3D method aims for (degrees, `docs/method.md` §3 item 5).
 pub const TARGET_ANGLES_3D: (f64, f64) = (TET_MIN_DIHEDRAL, TET_MAX_DIHEDRAL);
 /// Largest accepted [`MeshCheck::tiling_error`] (relative).
 pub const TILING_TOLERANCE: f64 = 1e-9;

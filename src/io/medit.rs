@@ -6,7 +6,7 @@
 //! boundary tag as reference. Indices are 1-based.
 //!
 //! This file also holds the small ASCII formatting buffer shared by the text writers
-//! ([`Text`], used by `msh`, `ply`, `vtk` and `inp` too).
+//! (`Text`, used by `msh`, `ply`, `vtk` and `inp` too).
 
 use std::io::{self, Write};
 

@@ -1,4 +1,4 @@
-//! Connect stage (3D, DESIGN.md §2): tetrahedra around every finest grid edge.
+//! Connect stage (3D, docs/method.md §2): tetrahedra around every finest grid edge.
 //!
 //! Each leaf cell is the union of cones from its minimizer over its faces. The two cones over a
 //! face F (from the cells on either side, or from a ghost at the face centre on the root box)
@@ -195,7 +195,7 @@ pub fn connect_octree(world: &mut World) -> Result {
                     at: m,
                     reference: domain.cell_center(cell.key),
                 };
-                // The extra minimizer and the sides coned to it (DESIGN.md §2).
+                // The extra minimizer and the sides coned to it (docs/method.md §2).
                 let (extra, extra_mask) = match (minimizers.extra, extra_sides) {
                     (Some(e), Some(sides)) => {
                         let (at, id) = minimizer(e);

@@ -8,7 +8,7 @@
 //!
 //! Regions: a triangle takes the side of its grid points. An edge with both ends snapped takes
 //! its cell's side when the cell is not a boundary cell, and otherwise the side of the curve
-//! its triangle's centroid falls on (DESIGN.md §2b), so that a minimizer off the curve is only
+//! its triangle's centroid falls on (docs/method.md §2b), so that a minimizer off the curve is only
 //! ever surrounded by triangles of one region.
 
 use bevy_ecs::prelude::*;

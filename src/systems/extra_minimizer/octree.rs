@@ -1,9 +1,9 @@
-//! Extra-minimizer stage (3D, paper §4, DESIGN.md §2): where a boundary cell's minimizer m lies
+//! Extra-minimizer stage (3D, paper §4, docs/method.md §2): where a boundary cell's minimizer m lies
 //! farther than a quarter of the cell's side from its centre, a second minimizer m' inside the
 //! sphere of that radius around the centre may take over a set F of the cell's sides. The cones
 //! over F then start at m', and every boundary segment e of F adds the filler tet (m, m', e).
 //!
-//! The choice is scored as a whole, as in 2D (DESIGN.md §2a: unscored fillers were the
+//! The choice is scored as a whole, as in 2D (docs/method.md §2a: unscored fillers were the
 //! inversions of the literal rule): every tet that F and m' change (the cones over the sides
 //! that may switch and the fillers) is scored, and a choice is kept only when the sorted
 //! scores beat m alone (leximin), which keeps every one of them positive. m' is tried at the

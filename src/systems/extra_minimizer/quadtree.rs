@@ -3,7 +3,7 @@
 //! centre may take over a run of the cell's edges.
 //!
 //! The rule read literally (m' at the centre, every inner edge picks the better of m, m')
-//! inverts triangles (DESIGN.md §2b). Here the choice is scored as a whole: m' takes a
+//! inverts triangles (docs/method.md §2b). Here the choice is scored as a whole: m' takes a
 //! contiguous run F of edges that lie on one side of the curve (an edge with both ends on the
 //! curve may join when its triangle with m' falls on that side), the gaps at both ends of F are
 //! closed by the filler triangles (m, m', v), and a choice is kept only when every triangle of

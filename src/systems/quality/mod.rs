@@ -4,7 +4,7 @@
 //!
 //! The construction alone misses the angle range in a few configurations (a snapped grid point
 //! next to a boundary minimizer, sharp corners and features smaller than a cell on real
-//! outlines, DESIGN.md §2b); this stage repairs them locally. Two kinds of change:
+//! outlines, docs/method.md §2b); this stage repairs them locally. Two kinds of change:
 //!
 //! - vertex moves (both dimensions, [`improve`]): pattern search around a vertex of a bad
 //!   element for the position that raises the worst score of its star; vertices on the input

@@ -330,7 +330,7 @@ pub fn triangle_ranges(mesh: &TriMesh) -> [AngleRange; 2] {
 const NONE: u32 = u32::MAX;
 
 /// A triangle mesh with its neighbours: `adjacent[t][i]` is the triangle across the edge
-/// opposite corner i of t ([`NONE`] on the root box), `corner[v]` one triangle at vertex v.
+/// opposite corner i of t (`u32::MAX` on the root box), `corner[v]` one triangle at vertex v.
 /// Kept up to date by [`Topology::flip`].
 pub struct Topology {
     pub adjacent: Vec<[u32; 3]>,
