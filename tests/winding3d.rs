@@ -98,7 +98,7 @@ fn options(inside: InsideTest) -> Options {
     }
 }
 
-/// Meshes with `--inside winding`; asserts validity (DESIGN.md §3 items 1-4), both regions
+/// Meshes with `--inside winding`; asserts validity (docs/method.md §3 items 1-4), both regions
 /// present and tiling the box, and the interior volume within 2% of `volume`.
 fn meshes_validly(name: &str, surface: Surface, volume: f64) {
     let result = dcmesh::tet::mesh_surface(surface, &options(InsideTest::Winding))
