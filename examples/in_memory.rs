@@ -23,7 +23,7 @@ fn lumped_mass(xy: &[[f64; 2]], triangles: &[[u32; 3]]) -> Vec<f64> {
 fn main() -> dcmesh::Result<()> {
     let options = Options {
         region: RegionSelection::Interior,
-        ..Options::default()
+        ..Options::tri()
     };
     let result = tri::mesh_contours(&[shapes::circle(DVec2::ZERO, 1.0)], &options)?;
     result.check().assert_valid();

@@ -41,7 +41,7 @@ fn main() -> dcmesh::Result<()> {
     };
     let options = Options {
         region: RegionSelection::Both,
-        ..Options::default()
+        ..Options::tri()
     };
     let curve = tri::curve_from_contours(&[shapes::flower(0.3, 5.0)], &options)?;
     let mut pipeline = tri::pipeline(curve, &options)?;
@@ -53,7 +53,7 @@ fn main() -> dcmesh::Result<()> {
         region: RegionSelection::Both,
         max_level: level,
         min_level: 3.min(level),
-        ..Options::default_3d()
+        ..Options::tet()
     };
     let solid = tet::solid_from_surface(&solids::torus(1.0, 0.35, 96, 48))?;
     let mut pipeline = tet::pipeline(solid, &options)?;

@@ -43,7 +43,7 @@ struct Triangles(usize);
 fn main() -> dcmesh::Result<()> {
     let options = Options {
         region: RegionSelection::Both,
-        ..Options::default()
+        ..Options::tri()
     };
     let curve = tri::curve_from_contours(&[shapes::flower(0.3, 5.0)], &options)?;
     let mut pipeline = tri::pipeline(curve, &options)?;

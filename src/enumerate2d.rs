@@ -321,7 +321,7 @@ pub fn run_cut_with(
             key.level < wanted
         });
     });
-    pipeline.run();
+    pipeline.run().expect("the stages run on a configuration");
     let world = pipeline.world_mut();
     let near = |p: DVec3| (p.truncate() - centre).length() <= RECORDED;
     let needs_repair = world

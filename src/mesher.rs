@@ -6,14 +6,14 @@ use glam::DVec3;
 
 use crate::components::{Cell, CellKey, GridPoint, Minimizer, VertexId};
 use crate::error::{Error, Result};
+use crate::geometry::angles::signed_measure;
 use crate::mesh::{Mesh, Region};
 use crate::options::{Options, RegionMode, RegionSelection};
 use crate::pipeline::{Pipeline, Stage};
 use crate::regions::{EXTERIOR_TAG, Materials};
-use crate::geometry::angles::signed_measure;
 use crate::report::MeshResult;
-use crate::resources::{CellIndex, Domain, InputBoundary, MeshOutput, RefineRequests, Settings};
 use crate::resources::QualityOutcome;
+use crate::resources::{CellIndex, Domain, InputBoundary, MeshOutput, RefineRequests, Settings};
 
 /// How many times the 2D pipeline reruns to refine cells where it could not build valid
 /// elements.

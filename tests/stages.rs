@@ -25,13 +25,13 @@ fn options(dim: Dim) -> Options {
     match dim {
         Dim::Two => Options {
             region: RegionSelection::Both,
-            ..Options::default()
+            ..Options::tri()
         },
         Dim::Three => Options {
             region: RegionSelection::Both,
             max_level: 4,
             min_level: 2,
-            ..Options::default_3d()
+            ..Options::tet()
         },
     }
 }
