@@ -5,6 +5,7 @@
 pub mod check;
 pub mod components;
 pub mod enumerate2d;
+pub mod enumerate3d;
 pub mod error;
 pub mod feedback;
 pub mod geometry;

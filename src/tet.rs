@@ -3,8 +3,11 @@
 use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
+use bevy_ecs::schedule::IntoScheduleConfigs;
+use bevy_ecs::system::ScheduleSystem;
 
 use crate::error::{Error, Result};
+use crate::geometry::Boundary;
 use crate::geometry::solid::Solid;
 use crate::geometry::surface::Surface;
 use crate::options::{InsideTest, Options};
@@ -23,18 +26,37 @@ pub fn pipeline(solid: Solid, options: &Options) -> Result<Pipeline> {
     let solid = Arc::new(solid);
     let (lo, hi) = solid.surface.bounding_box();
     let mut world = World::new();
-    crate::components::register_all(&mut world);
+    world.insert_resource(SolidInput(solid.clone()));
     let domain = Domain::for_input(3, lo, hi, options.bbox)?;
+    pipeline_over(
+        world,
+        domain,
+        solid,
+        options,
+        refine::octree::refine_octree,
+    )
+}
+
+/// A pipeline over `world` and `boundary` with `refine` as its refine stage and the default 3D
+/// systems in the others: the mesher's, or the enumeration's forced trees
+/// ([`crate::enumerate3d`]) over the same later stages.
+pub fn pipeline_over<M>(
+    mut world: World,
+    domain: Domain,
+    boundary: Arc<dyn Boundary>,
+    options: &Options,
+    refine: impl IntoScheduleConfigs<ScheduleSystem, M>,
+) -> Result<Pipeline> {
+    crate::components::register_all(&mut world);
     let options = &options.resolved(domain.root_size)?;
     world.insert_resource(Settings(options.clone()));
     world.insert_resource(domain);
-    world.insert_resource(InputBoundary(solid.clone()));
-    world.insert_resource(SolidInput(solid));
+    world.insert_resource(InputBoundary(boundary));
     world.init_resource::<CellIndex>();
     world.init_resource::<RefineRequests>();
     world.init_resource::<VertexCount>();
     let mut pipeline = Pipeline::new(world, options.threads)?;
-    pipeline.set_stage(Stage::Refine, refine::octree::refine_octree);
+    pipeline.set_stage(Stage::Refine, refine);
     pipeline.set_stage(Stage::Balance, balance::balance_tree);
     pipeline.set_stage(Stage::Adjust, adjust::adjust_grid_points);
     pipeline.set_stage(Stage::Minimize, minimize::octree::minimize_octree);

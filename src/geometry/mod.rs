@@ -4,6 +4,7 @@ pub mod angles;
 pub mod contour;
 pub mod curve;
 pub mod hausdorff;
+pub mod plane;
 pub mod qef;
 pub mod repair;
 pub mod solid;
