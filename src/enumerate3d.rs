@@ -590,14 +590,18 @@ pub fn cuts(normal_count: usize, offsets: &[f64]) -> Vec<Option<Plane>> {
     out
 }
 
-/// Runs every configuration (all 256 masks, so every orientation) with every cut and folds the
-/// outcomes per configuration class.
-pub fn sweep(cuts: &[Option<Plane>], options: &Options) -> Result<Vec<(Configuration, Outcome)>> {
+/// Runs each configuration with every cut and folds the outcomes per configuration class.
+/// All 256 masks test every orientation of the code; the 22 [`Configuration::classes`] with
+/// normals over the whole sphere cover the same cases up to symmetry.
+pub fn sweep(
+    configurations: &[Configuration],
+    cuts: &[Option<Plane>],
+    options: &Options,
+) -> Result<Vec<(Configuration, Outcome)>> {
     use rayon::prelude::*;
-    let runs: Vec<(Configuration, Outcome)> = (0..=255u8)
-        .into_par_iter()
-        .map(|mask| {
-            let configuration = Configuration(mask);
+    let runs: Vec<(Configuration, Outcome)> = configurations
+        .par_iter()
+        .map(|&configuration| {
             let mut total = Outcome::default();
             for &plane in cuts {
                 total.merge(&run(configuration, plane, options)?);

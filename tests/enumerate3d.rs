@@ -34,7 +34,8 @@ fn probe() {
     println!("{:?}", t.elapsed());
     let t = std::time::Instant::now();
     let cs = cuts(6, &[-0.5, 0.0, 0.37]);
-    let classes = sweep(&cs, &options()).unwrap();
+    let all: Vec<Configuration> = (0..=255u8).map(Configuration).collect();
+    let classes = sweep(&all, &cs, &options()).unwrap();
     println!(
         "{} classes, {} cuts: {:?}",
         classes.len(),

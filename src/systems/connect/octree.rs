@@ -134,6 +134,15 @@ pub(crate) fn filler(
     [m, toward, p, q]
 }
 
+/// The worst dihedral score of the tets, each ordered so that its reference tet is positive.
+fn worst_score(tets: impl Iterator<Item = [Vtx; 4]>) -> f64 {
+    tets.map(|v| {
+        let v = oriented(v);
+        dihedral_score(v[0].at, v[1].at, v[2].at, v[3].at)
+    })
+    .fold(f64::INFINITY, f64::min)
+}
+
 /// Appends the tet with its vertices ordered so that the reference tet is positive.
 fn push_tet(out: &mut Vec<([u32; 4], Region)>, v: [Vtx; 4], region: Region) {
     out.push((oriented(v).map(|x| x.id), region));
@@ -289,36 +298,133 @@ pub fn connect_octree(world: &mut World) -> Result {
                         }
                         continue;
                     }
+                    let mut regions: SmallVec<[Option<Region>; 8]> = SmallVec::new();
                     for k in 0..n {
                         let (a, b) = (&polygon[k], &polygon[(k + 1) % n]);
-                        let region = match (a.sign, b.sign) {
+                        regions.push(match (a.sign, b.sign) {
                             (Sign::OnBoundary, Sign::OnBoundary) => match (my_class, other_class) {
                                 (CellClass::Uniform(s), _) | (_, CellClass::Uniform(s)) => {
-                                    region_of(s)
+                                    Some(region_of(s))
                                 }
                                 _ => {
                                     let centroid =
                                         (a.position + b.position + me.at + other.at) * 0.25;
-                                    if boundary.is_inside(centroid) {
+                                    Some(if boundary.is_inside(centroid) {
                                         Region::Interior
                                     } else {
                                         Region::Exterior
-                                    }
+                                    })
                                 }
                             },
-                            (Sign::OnBoundary, s) | (s, Sign::OnBoundary) => region_of(s),
-                            (s, t) if s == t => region_of(s),
+                            (Sign::OnBoundary, s) | (s, Sign::OnBoundary) => Some(region_of(s)),
+                            (s, t) if s == t => Some(region_of(s)),
                             _ => {
                                 out.sign_change_edges
                                     .push((a.key.min(b.key), a.key.max(b.key)));
+                                None
+                            }
+                        });
+                    }
+                    // A surface segment (both ends snapped) between two boundary cells gives a
+                    // tet with four points on the surface, flat on a plane: on a face whose
+                    // other segments have one region it takes that region, so that the split
+                    // below can lift it.
+                    let snapped =
+                        |k: usize| polygon[k].sign.is_zero() && polygon[(k + 1) % n].sign.is_zero();
+                    let mut others = (0..n).filter(|&k| !snapped(k)).map(|k| regions[k]);
+                    if let Some(Some(region)) = others.next()
+                        && others.all(|r| r == Some(region))
+                    {
+                        for k in (0..n).filter(|&k| snapped(k)) {
+                            regions[k] = Some(region);
+                        }
+                    }
+                    let apex = apex_for(side);
+                    let segment = |k: usize| (vtx(&polygon[k]), vtx(&polygon[(k + 1) % n]));
+                    let whole = |k: usize| {
+                        let (p, q) = segment(k);
+                        [p, q, apex, other]
+                    };
+                    // A face of one region whose bipyramid has a tet outside the range is split
+                    // at its centroid when that is better (DESIGN.md §2; docs/guarantee-3d.md):
+                    // the line between the two apexes may miss the face (an apex far off its
+                    // centre on the surface: inverted tets), and around a finest edge inside a
+                    // coarser face three cells give 135° (the split makes five tets there).
+                    if let Some(region) = regions[0]
+                        && regions.iter().all(|&r| r == Some(region))
+                    {
+                        let before = worst_score((0..n).map(whole));
+                        if before < 0.0 {
+                            let centroid =
+                                polygon.iter().map(|s| s.position).sum::<DVec3>() / n as f64;
+                            let reference = polygon
+                                .iter()
+                                .map(|s| domain.position(s.key))
+                                .sum::<DVec3>()
+                                / n as f64;
+                            // Candidates: the centroid of the adjusted face, its unadjusted
+                            // centre, and where the line between the apexes crosses the face's
+                            // plane, kept within the face (a centroid among snapped points can
+                            // lie on the surface with both apexes, making flat tets).
+                            let (lo, hi) = (
+                                polygon
+                                    .iter()
+                                    .map(|s| domain.position(s.key))
+                                    .fold(DVec3::INFINITY, DVec3::min),
+                                polygon
+                                    .iter()
+                                    .map(|s| domain.position(s.key))
+                                    .fold(DVec3::NEG_INFINITY, DVec3::max),
+                            );
+                            let (from, to) = (apex.at[side.axis], other.at[side.axis]);
+                            let plane = reference[side.axis];
+                            let crossing = if (from - plane) * (to - plane) < 0.0 {
+                                let t = (plane - from) / (to - from);
+                                let x = apex.at + (other.at - apex.at) * t;
+                                let margin = (hi - lo) * 0.15;
+                                {
+                                    let mut x = x.clamp(lo + margin, hi - margin);
+                                    x[side.axis] = plane;
+                                    x
+                                }
+                            } else {
+                                reference
+                            };
+                            let mut best: Option<(f64, DVec3)> = None;
+                            for at in [centroid, reference, crossing] {
+                                let f = Vtx {
+                                    id: NEW | out.new_vertices.len() as u32,
+                                    at,
+                                    reference,
+                                };
+                                let score = worst_score((0..n).flat_map(|k| {
+                                    let (p, q) = segment(k);
+                                    [[p, q, f, apex], [p, q, f, other]]
+                                }));
+                                if score > best.map_or(before, |b| b.0) {
+                                    best = Some((score, at));
+                                }
+                            }
+                            if let Some((_, at)) = best {
+                                let f = Vtx {
+                                    id: NEW | out.new_vertices.len() as u32,
+                                    at,
+                                    reference,
+                                };
+                                out.new_vertices.push(at);
+                                for k in 0..n {
+                                    let (p, q) = segment(k);
+                                    push_tet(&mut out.tets, [p, q, f, apex], region);
+                                    push_tet(&mut out.tets, [p, q, f, other], region);
+                                }
                                 continue;
                             }
-                        };
-                        push_tet(
-                            &mut out.tets,
-                            [vtx(a), vtx(b), apex_for(side), other],
-                            region,
-                        );
+                        }
+                    }
+                    for (k, region) in regions.iter().enumerate() {
+                        if let Some(region) = region {
+                            push_tet(&mut out.tets, whole(k), *region);
+                        }
                     }
                 }
                 if let Some(x) = extra {
