@@ -102,14 +102,10 @@ impl Configuration {
     /// The smallest mask among the 48 rotations and reflections of the block.
     pub fn canonical(self) -> Configuration {
         let mut best = self.0;
-        for perm in [
-            [0, 1, 2],
-            [0, 2, 1],
-            [1, 0, 2],
-            [1, 2, 0],
-            [2, 0, 1],
-            [2, 1, 0],
-        ] {
+        let permutations = (0..27usize)
+            .map(|i| [i % 3, i / 3 % 3, i / 9])
+            .filter(|p| p[0] != p[1] && p[1] != p[2] && p[0] != p[2]);
+        for perm in permutations {
             for flips in 0..8u8 {
                 let mut image = 0u8;
                 for cell in 0..8u8 {
@@ -673,4 +669,10 @@ pub fn table(classes: &[(Configuration, Outcome)]) -> String {
         }
     }
     out
+}
+
+/// The cuts of the quick sweep the tests run; the dense sweep includes them, so the table's
+/// bounds cover the tests' cases.
+pub fn quick_cuts() -> Vec<Option<Plane>> {
+    cuts(8, &[-0.61, 0.23, 1.07])
 }

@@ -1,9 +1,9 @@
-//! The quick 3D enumeration sweep (issue 8): every local configuration of a strongly balanced
-//! octree, cut by planes, meshed by the real stages; asserts validity and the bound the table
-//! in docs/guarantee-3d.md states.
+//! The quick 3D enumeration (issue 8): local configurations of a strongly balanced octree,
+//! meshed by the real stages, against the bounds `docs/guarantee-3d.md` states (the dense
+//! sweep there is `cargo run --release --example enumerate3d`).
 
 use dcmesh::Options;
-use dcmesh::enumerate3d::{Configuration, Rule, cuts, run, sweep};
+use dcmesh::enumerate3d::{Configuration, Outcome, Rule, quick_cuts, sweep};
 
 fn options() -> Options {
     Options {
@@ -12,130 +12,93 @@ fn options() -> Options {
     }
 }
 
-#[test]
-fn probe() {
-    let t = std::time::Instant::now();
-    for mask in [0u8, 1, 3, 255] {
-        let o = run(Configuration(mask), None, &options()).unwrap();
-        println!("mask {mask}: problems {}", o.problems.len());
-        for r in Rule::ALL {
-            if let Some(w) = o.rules.get(&r) {
-                println!(
-                    "  {:40} n={} inv={} {:.2} {:.2}",
-                    r.name(),
-                    w.count,
-                    w.inverted,
-                    w.min,
-                    w.max
-                );
-            }
-        }
-    }
-    println!("{:?}", t.elapsed());
-    let t = std::time::Instant::now();
-    let cs = cuts(6, &[-0.5, 0.0, 0.37]);
-    let all: Vec<Configuration> = (0..=255u8).map(Configuration).collect();
-    let classes = sweep(&all, &cs, &options()).unwrap();
-    println!(
-        "{} classes, {} cuts: {:?}",
-        classes.len(),
-        cs.len(),
-        t.elapsed()
-    );
-    let mut total = dcmesh::enumerate3d::Outcome::default();
-    for (_, o) in &classes {
+fn total(classes: &[(Configuration, Outcome)]) -> Outcome {
+    let mut total = Outcome::default();
+    for (_, o) in classes {
         total.merge(o);
     }
-    println!("problems {}", total.problems.len());
-    for p in total.problems.iter().take(5) {
-        println!("{p}");
-    }
-    for r in Rule::ALL {
-        if let Some(w) = total.rules.get(&r) {
-            println!(
-                "  {:40} n={} inv={} {:.2} {:.2}",
-                r.name(),
-                w.count,
-                w.inverted,
-                w.min,
-                w.max
-            );
-        }
-    }
+    total
 }
 
+/// Without a surface every mask (every orientation of every level change across a face, an
+/// edge and a corner) is valid and inside the table's grid bound (30°, 114.09°): no tet of the
+/// 135° level-change class is left (before the face split: 30°-135°).
 #[test]
-fn inspect() {
-    use dcmesh::geometry::plane::Plane;
-    use glam::DVec3;
-    let n = DVec3::new(-0.6385801803758554, 0.5849917548403055, 0.5000000000000001);
-    let plane = Plane {
-        normal: n,
-        offset: 0.19195578723222517,
-    };
-    let mut p = dcmesh::enumerate3d::build(Configuration(1), Some(plane), &options()).unwrap();
-    p.run();
-    let w = p.world_mut();
-    let mesh = w.resource::<dcmesh::resources::MeshOutput<4>>().0.clone();
-    let mut q = w.query::<(
-        &dcmesh::components::VertexId,
-        &dcmesh::components::GridPoint,
-        &dcmesh::components::Sign,
-        &dcmesh::components::Position,
-    )>();
-    let mut info = std::collections::HashMap::new();
-    for (id, g, s, pos) in q.iter(w) {
-        info.insert(
-            id.0,
-            format!(
-                "grid {:?} {:?} at {:.4?} d={:.4}",
-                g.key
-                    .coords()
-                    .map(|c| c as f64 / (1u32 << 20) as f64 * 16.0),
-                s,
-                pos.0,
-                plane.signed_distance(pos.0)
-            ),
-        );
-    }
-    let mut q = w.query::<(
-        &dcmesh::components::VertexId,
-        &dcmesh::components::Minimizer,
-        &dcmesh::components::Position,
-    )>();
-    let mut cells = vec![];
-    for (id, m, pos) in q.iter(w) {
-        cells.push((id.0, m.cell));
-        info.insert(
-            id.0,
-            format!(
-                "min surf={} extra={} at {:.4?} d={:.4}",
-                m.on_boundary,
-                m.extra,
-                pos.0,
-                plane.signed_distance(pos.0)
-            ),
-        );
-    }
-    for (id, c) in cells {
-        let k = w.get::<dcmesh::components::Cell>(c).unwrap().key;
-        let s = info[&id].clone();
-        info.insert(
-            id,
-            format!(
-                "{s} cell {:?} L{}",
-                k.origin.map(|c| c as f64 / (1u32 << 20) as f64 * 16.0),
-                k.level
-            ),
-        );
-    }
-    for (e, t) in mesh.elements.iter().enumerate() {
-        let pts = t.map(|v| mesh.vertices[v as usize]);
-        if dcmesh::check::signed_measure(pts) <= 0.0 {
-            println!("tet {e} {:?} region {:?}", t, mesh.regions[e]);
-            for v in t {
-                println!("   {v}: {}", info.get(v).cloned().unwrap_or("new".into()));
-            }
-        }
-    }
+fn level_changes_without_a_surface_stay_inside_the_grid_bound() {
+    let all: Vec<Configuration> = (0..=255u8).map(Configuration).collect();
+    let classes = sweep(&all, &[None], &options()).unwrap();
+    assert_eq!(classes.len(), 22);
+    let t = total(&classes);
+    assert!(
+        t.problems.is_empty(),
+        "{:?}",
+        &t.problems[..3.min(t.problems.len())]
+    );
+    let (lo, hi) = t.range();
+    assert!(
+        lo >= 30.0 - 1e-6 && hi <= 114.09 + 0.01,
+        "range ({lo}, {hi})"
+    );
+    assert!(
+        t.rules.contains_key(&Rule::FaceSplit),
+        "no level-change face was split"
+    );
+    assert!(
+        !t.rules.contains_key(&Rule::Ring3),
+        "a three-cell ring kept its 135° tets"
+    );
 }
+
+/// Planar cuts over every configuration class: faces always match (each shared by two tets of
+/// opposite orientation, the regions meeting only on the plane), and the rules the table
+/// bounds stay inside their bounds. Inverted tets remain possible only where the table says
+/// so (inner edges near the surface and surface edges whose faces are not split).
+#[test]
+fn planar_cuts_keep_faces_matched_and_rules_bounded() {
+    let cuts = quick_cuts();
+    let classes = sweep(&Configuration::classes(), &cuts, &options()).unwrap();
+    let t = total(&classes);
+    let mismatched: Vec<&String> = t
+        .problems
+        .iter()
+        .filter(|p| !p.ends_with("is not positive"))
+        .collect();
+    assert!(
+        mismatched.is_empty(),
+        "{:?}",
+        &mismatched[..3.min(mismatched.len())]
+    );
+    for (rule, worst) in &t.rules {
+        let may_invert = matches!(
+            rule,
+            Rule::Ring4NearSurface | Rule::Ring3NearSurface | Rule::SurfaceEdge
+        );
+        assert!(
+            may_invert || worst.inverted == 0,
+            "{}: {} inverted",
+            rule.name(),
+            worst.inverted
+        );
+    }
+    // The sign-change pyramids and tets, the paper's own rule (Fig. 12c-e), and the cones from
+    // extra minimizers: the table's figures.
+    let bound = |rule: Rule, lo: f64, hi: f64| {
+        if let Some(w) = t.rules.get(&rule) {
+            assert!(
+                w.min >= lo && w.max <= hi,
+                "{}: ({}, {}) outside ({lo}, {hi}) at {:?} / {:?}",
+                rule.name(),
+                w.min,
+                w.max,
+                w.min_cut,
+                w.max_cut
+            );
+        }
+    };
+    bound(Rule::SignChangePyramid, SIGN_CHANGE.0, SIGN_CHANGE.1);
+    bound(Rule::SignChangeTet, SIGN_CHANGE.0, SIGN_CHANGE.1);
+    bound(Rule::Ring4, 45.0 - 1e-6, 90.0 + 1e-6);
+}
+
+/// The sign-change bound of docs/guarantee-3d.md.
+const SIGN_CHANGE: (f64, f64) = (13.46 - 0.01, 156.14 + 0.01);
