@@ -27,7 +27,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     cuts.extend(quick_cuts().into_iter().skip(1));
     let options = Options {
         threads: 1,
-        ..Options::default_3d()
+        ..Options::tet()
     };
     let start = std::time::Instant::now();
     let classes = sweep(&Configuration::classes(), &cuts, &options)?;

@@ -14,9 +14,9 @@ fn construction(shape: Shape, level: u8) -> MeshCheck {
     let options = Options {
         region: RegionSelection::Both,
         max_level: level,
-        min_level: Options::default_3d().min_level.min(level),
+        min_level: Options::tet().min_level.min(level),
         quality: false,
-        ..Options::default_3d()
+        ..Options::tet()
     };
     let solid = dcmesh::tet::solid_from_surface(&shape.surface()).unwrap();
     let mut pipeline = dcmesh::tet::pipeline(solid, &options).unwrap();
@@ -120,7 +120,7 @@ fn quality_never_worsens_the_construction() {
         let options = Options {
             region: RegionSelection::Both,
             max_level: 4,
-            ..Options::default_3d()
+            ..Options::tet()
         };
         let solid = dcmesh::tet::solid_from_surface(&shape.surface()).unwrap();
         let mut pipeline = dcmesh::tet::pipeline(solid, &options).unwrap();

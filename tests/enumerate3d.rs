@@ -8,7 +8,7 @@ use dcmesh::enumerate3d::{Configuration, Outcome, Rule, quick_cuts, sweep};
 fn options() -> Options {
     Options {
         threads: 1,
-        ..Options::default_3d()
+        ..Options::tet()
     }
 }
 
