@@ -256,7 +256,7 @@ pub fn run(
     options: &Options,
 ) -> Result<Outcome> {
     let mut pipeline = build(configuration, plane, options)?;
-    pipeline.run();
+    pipeline.run().expect("the stages run on a configuration");
     let cut = Cut {
         configuration,
         plane,

@@ -28,13 +28,7 @@ pub fn pipeline(solid: Solid, options: &Options) -> Result<Pipeline> {
     let mut world = World::new();
     world.insert_resource(SolidInput(solid.clone()));
     let domain = Domain::for_input(3, lo, hi, options.bbox)?;
-    pipeline_over(
-        world,
-        domain,
-        solid,
-        options,
-        refine::octree::refine_octree,
-    )
+    pipeline_over(world, domain, solid, options, refine::octree::refine_octree)
 }
 
 /// A pipeline over `world` and `boundary` with `refine` as its refine stage and the default 3D

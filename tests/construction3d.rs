@@ -20,7 +20,7 @@ fn construction(shape: Shape, level: u8) -> MeshCheck {
     };
     let solid = dcmesh::tet::solid_from_surface(&shape.surface()).unwrap();
     let mut pipeline = dcmesh::tet::pipeline(solid, &options).unwrap();
-    pipeline.run();
+    pipeline.run().expect("the stages run");
     let root = pipeline
         .world()
         .resource::<dcmesh::resources::Domain>()
@@ -124,7 +124,7 @@ fn quality_never_worsens_the_construction() {
         };
         let solid = dcmesh::tet::solid_from_surface(&shape.surface()).unwrap();
         let mut pipeline = dcmesh::tet::pipeline(solid, &options).unwrap();
-        let result = dcmesh::mesher::run::<4>(&mut pipeline, &options);
+        let result = dcmesh::mesher::run::<4>(&mut pipeline, &options).expect("meshed");
         let connects = pipeline
             .timings()
             .iter()

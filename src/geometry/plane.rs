@@ -70,13 +70,9 @@ impl Boundary for Plane {
         (DVec3::splat(f64::NEG_INFINITY), DVec3::splat(f64::INFINITY))
     }
 
-    fn hausdorff(&self, faces: &[Vec<DVec3>]) -> f64 {
-        // One way only: an unbounded plane is never close to a finite mesh the other way.
-        faces
-            .iter()
-            .flatten()
-            .map(|&p| self.distance(p))
-            .fold(0.0, f64::max)
+    fn primitive(&self, _: u32) -> smallvec::SmallVec<[DVec3; 3]> {
+        // Unbounded: no corner points (the enumeration measures angles, not distances).
+        smallvec::SmallVec::new()
     }
 }
 
