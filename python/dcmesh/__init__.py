@@ -3,7 +3,7 @@
 ``tri(contours, **options)`` meshes closed polygons, ``tet(vertices, faces, **options)`` a
 closed triangle surface, ``check(points, cells)`` judges any triangle or tet mesh. Keyword
 options are named like the command line's flags: ``region="both"``, ``max_level=7``,
-``min_level``, ``tolerance``, ``threads``, ``no_quality``, ``no_extra_minimizers``. Bad input
+``min_level``, ``tolerance``, ``threads``, ``no_quality``, ``no_extra_minimizers``, ``no_repair``. Bad input
 raises ``ValueError`` with the command line's message.
 """
 

@@ -73,10 +73,13 @@ fn options(kwargs: Option<&Bound<'_, PyDict>>, mut options: Options) -> PyResult
     if let Some(off) = take::<bool>(&kwargs, "no_extra_minimizers", "True or False")? {
         options.extra_minimizers = !off;
     }
+    if let Some(off) = take::<bool>(&kwargs, "no_repair", "True or False")? {
+        options.repair = !off;
+    }
     if let Some((name, _)) = kwargs.iter().next() {
         return Err(option_error(format!(
             "unknown option '{name}' (expected region, max_level, min_level, tolerance, threads, \
-             no_quality or no_extra_minimizers)"
+             no_quality, no_extra_minimizers or no_repair)"
         )));
     }
     options.validate().map_err(value_error)?;

@@ -241,12 +241,14 @@ def test_check_finds_an_inverted_triangle():
         dcmesh.check(points, [[0, 1, 2]], tags=[1, 2])
 
 
-def test_self_intersecting_polygon_is_refused_like_the_cli(tmp_path):
+def test_self_intersecting_polygon_is_repaired_or_refused_like_the_cli(tmp_path):
     bowtie = np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
+    repaired = dcmesh.tri([bowtie])
+    assert repaired.report["valid"] and repaired.report["interior_elements"] > 0
     with pytest.raises(ValueError) as error:
-        dcmesh.tri([bowtie])
+        dcmesh.tri([bowtie], no_repair=True)
     path = write_geojson(tmp_path / "bowtie.geojson", [bowtie])
-    assert cli_error("tri", path) == f"dcmesh: error: {path}: {error.value}"
+    assert cli_error("tri", path, "--no-repair") == f"dcmesh: error: {path}: {error.value}"
 
 
 def test_open_surface_is_refused_like_the_cli(tmp_path):
