@@ -852,11 +852,7 @@ pub fn improve_triangles_with_ranges(
             &mut changed,
         );
         flipped += flips;
-        bad.extend_from_slice(&changed);
-        touched.extend_from_slice(&changed);
-        bad.sort_unstable();
-        bad.dedup();
-        bad.retain(|&t| scores[t as usize] < target);
+        absorb_changed(&mut bad, &mut touched, &changed, &scores, target);
         changed.clear();
         let m = smooth_triangles(
             mesh,
@@ -871,11 +867,7 @@ pub fn improve_triangles_with_ranges(
         );
         let moves = m.len();
         moved.extend(m);
-        bad.extend_from_slice(&changed);
-        touched.extend_from_slice(&changed);
-        bad.sort_unstable();
-        bad.dedup();
-        bad.retain(|&t| scores[t as usize] < target);
+        absorb_changed(&mut bad, &mut touched, &changed, &scores, target);
         if bad.is_empty() || flips + moves == 0 {
             break;
         }
@@ -918,11 +910,7 @@ pub fn improve_triangles_with_ranges(
             target,
             &mut changed,
         );
-        bad.extend_from_slice(&changed);
-        touched.extend_from_slice(&changed);
-        bad.sort_unstable();
-        bad.dedup();
-        bad.retain(|&t| scores[t as usize] < target);
+        absorb_changed(&mut bad, &mut touched, &changed, &scores, target);
     }
     moved.sort_unstable();
     moved.dedup();
@@ -956,6 +944,22 @@ pub fn quality_quadtree(world: &mut World) -> Result {
     world.insert_resource(QualityOutcome::from_ranges(before, after, moved, flipped));
     world.resource_mut::<crate::resources::MeshOutput<3>>().0 = mesh;
     Ok(())
+}
+
+/// Takes the triangles a flip or move pass changed into the worklist `bad` (kept sorted,
+/// unique and only below `target`) and into `touched`.
+fn absorb_changed(
+    bad: &mut Vec<u32>,
+    touched: &mut Vec<u32>,
+    changed: &[u32],
+    scores: &[f64],
+    target: f64,
+) {
+    bad.extend_from_slice(changed);
+    touched.extend_from_slice(changed);
+    bad.sort_unstable();
+    bad.dedup();
+    bad.retain(|&t| scores[t as usize] < target);
 }
 
 #[cfg(test)]
