@@ -189,6 +189,26 @@ impl Options {
         self.max_level = level;
         self.min_level = self.min_level.min(level);
     }
+
+    /// Sets the root box from `2 * dimension` numbers, lowest corner first: what `--box` (and
+    /// the Python `box` keyword) take. Whether it contains the input is checked when meshing.
+    /// The error says what is wrong, for the caller to prefix with its name for the option.
+    pub fn set_bbox(
+        &mut self,
+        values: &[f64],
+        dimension: usize,
+    ) -> std::result::Result<(), String> {
+        if values.len() != 2 * dimension {
+            return Err(format!(
+                "takes {} numbers, lowest corner first (got {})",
+                2 * dimension,
+                values.len()
+            ));
+        }
+        let corner = |v: &[f64]| [v[0], v[1], if dimension == 3 { v[2] } else { 0.0 }];
+        self.bbox = Some((corner(&values[..dimension]), corner(&values[dimension..])));
+        Ok(())
+    }
 }
 
 /// Deepest level the tree may ever reach, whatever the options.

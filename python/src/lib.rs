@@ -33,7 +33,11 @@ fn option_error(message: String) -> PyErr {
 }
 
 /// The keyword options, named like the CLI's flags, applied in the CLI's order over `base`.
-fn options(kwargs: Option<&Bound<'_, PyDict>>, mut options: Options) -> PyResult<Options> {
+fn options(
+    kwargs: Option<&Bound<'_, PyDict>>,
+    mut options: Options,
+    dimension: usize,
+) -> PyResult<Options> {
     let Some(kwargs) = kwargs else {
         return Ok(options);
     };
@@ -76,10 +80,34 @@ fn options(kwargs: Option<&Bound<'_, PyDict>>, mut options: Options) -> PyResult
     if let Some(off) = take::<bool>(&kwargs, "no_repair", "True or False")? {
         options.repair = !off;
     }
+    if let Some(regions) = take::<String>(&kwargs, "regions", "a string")? {
+        options.regions = regions.parse().map_err(option_error)?;
+    }
+    if let Some(inside) = take::<String>(&kwargs, "inside", "a string")? {
+        options.inside = inside.parse().map_err(option_error)?;
+    }
+    if let Some(fill) = take::<String>(&kwargs, "fill", "a string")? {
+        options.fill = fill.parse().map_err(option_error)?;
+    }
+    if let Some(n) = take(&kwargs, "max_elements", "a positive integer")? {
+        options.max_elements = n;
+    }
+    if let Some(h) = take(&kwargs, "max_size", "a number")? {
+        options.max_size = Some(h);
+    }
+    if let Some(h) = take(&kwargs, "min_size", "a number")? {
+        options.min_size = Some(h);
+    }
+    if let Some(values) = take::<Vec<f64>>(&kwargs, "box", "a sequence of numbers")? {
+        options
+            .set_bbox(&values, dimension)
+            .map_err(|e| option_error(format!("box {e}")))?;
+    }
     if let Some((name, _)) = kwargs.iter().next() {
         return Err(option_error(format!(
-            "unknown option '{name}' (expected region, max_level, min_level, tolerance, threads, \
-             no_quality, no_extra_minimizers or no_repair)"
+            "unknown option '{name}' (expected region, regions, max_level, min_level, tolerance, \
+             max_size, min_size, box, threads, inside, fill, max_elements, no_quality, \
+             no_extra_minimizers or no_repair)"
         )));
     }
     options.validate().map_err(value_error)?;
@@ -179,7 +207,7 @@ fn tri<'py>(
     contours: Vec<PyReadonlyArray2<'py, f64>>,
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Arrays<'py>> {
-    let options = options(kwargs, Options::tri())?;
+    let options = options(kwargs, Options::tri(), 2)?;
     let contours = contours
         .iter()
         .enumerate()
@@ -207,7 +235,7 @@ fn tet<'py>(
     faces: PyReadonlyArray2<'py, i64>,
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Arrays<'py>> {
-    let options = options(kwargs, Options::tet())?;
+    let options = options(kwargs, Options::tet(), 3)?;
     let (coords, _) = rows(&vertices, "vertices", &[3])?;
     let vertices: Vec<DVec3> = coords.chunks_exact(3).map(DVec3::from_slice).collect();
     let (faces, _) = rows(&faces, "faces", &[3])?;

@@ -221,6 +221,41 @@ def test_sphere_matches_the_cli(tmp_path):
     assert volumes.sum() == pytest.approx(box_measure(mesh.points), rel=1e-12)
 
 
+def test_size_box_and_nested_regions_match_the_cli(tmp_path):
+    """max_size, min_size, box and regions do what --max-size, --min-size, --box and --regions
+    do: the same mesh, every edge at most max_size long, one tag per nested region."""
+    rings = [circle(), circle(radius=0.5)[::-1]]
+    keywords = dict(region="both", regions="nested", max_size=0.25, min_size=0.01,
+                    box=[-2.1, -1.9, 2.3, 2.5], max_level=7)
+    mesh = dcmesh.tri(rings, **keywords)
+    report = cli_report(tmp_path, "tri", write_geojson(tmp_path / "annulus.geojson", rings),
+                        "--region", "both", "--regions", "nested", "--max-size", "0.25",
+                        "--min-size", "0.01", "--box=-2.1,-1.9,2.3,2.5", "--max-level", "7")
+    for key in SAME_KEYS:
+        assert mesh.report[key] == report[key], key
+    for ours, theirs in zip(mesh.report["regions"], report["regions"], strict=True):
+        assert ours == {**theirs, "area": pytest.approx(theirs["area"], rel=1e-12)}
+    assert mesh.report["valid"], mesh.report["problems"]
+    assert mesh.points.min(axis=0) == pytest.approx([-2.1, -1.9])
+    assert mesh.points.max(axis=0) == pytest.approx([2.3, 2.5])
+    edges = mesh.points[mesh.cells] - mesh.points[np.roll(mesh.cells, 1, axis=1)]
+    assert np.linalg.norm(edges, axis=2).max() <= 0.25 + 1e-12
+    # The annulus, the disc inside it and the outside are three regions, not two.
+    assert len(np.unique(mesh.tags)) == 3
+    assert sorted(r["elements"] for r in report["regions"]) == \
+        sorted(int((mesh.tags == t).sum()) for t in np.unique(mesh.tags))
+
+
+def test_a_box_that_misses_the_input_is_refused_like_the_cli(tmp_path):
+    path = write_geojson(tmp_path / "circle.geojson", [circle()])
+    with pytest.raises(ValueError) as error:
+        dcmesh.tri(circle(), box=[0.0, 0.0, 3.0, 3.0])
+    assert "does not contain the input" in str(error.value)
+    assert cli_error("tri", path, "--box=0,0,3,3") == f"dcmesh: error: {error.value}"
+    with pytest.raises(ValueError, match="box takes 6 numbers"):
+        dcmesh.tet(*icosphere(0), box=[0.0, 0.0, 3.0, 3.0])
+
+
 def test_interior_is_the_default_region():
     mesh = dcmesh.tri(circle(), max_level=6)
     assert set(np.unique(mesh.tags)) == {1}

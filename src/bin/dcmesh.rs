@@ -211,15 +211,9 @@ impl Common {
         options.max_size = self.max_size;
         options.min_size = self.min_size;
         if let Some(values) = &self.bbox {
-            if values.len() != 2 * dimension {
-                return Err(format!(
-                    "--box takes {} numbers separated by commas (got {})",
-                    2 * dimension,
-                    values.len()
-                ));
-            }
-            let corner = |v: &[f64]| [v[0], v[1], if dimension == 3 { v[2] } else { 0.0 }];
-            options.bbox = Some((corner(&values[..dimension]), corner(&values[dimension..])));
+            options
+                .set_bbox(values, dimension)
+                .map_err(|e| format!("--box {e}"))?;
         }
         Ok(options)
     }
