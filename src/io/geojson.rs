@@ -216,6 +216,33 @@ mod tests {
     const SQUARE: &str = "[[0,0],[4,0],[4,4],[0,4],[0,0]]";
     const HOLE: &str = "[[1,1],[1,2],[2,2],[2,1],[1,1]]";
 
+    /// Coordinates are read to the bit: a grid point exactly on an input vertex must stay
+    /// exactly on it, or a file and the same arrays in memory give different meshes.
+    #[test]
+    fn coordinates_round_trip_exactly() {
+        // Shortest round-trip decimals of many awkward doubles (serde_json's default float
+        // parser is off by an ulp on some of them).
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let ring: Vec<[f64; 2]> = (0..2000).map(|_| [next(), next()]).collect();
+        let text: Vec<String> = ring
+            .iter()
+            .chain(std::iter::once(&ring[0]))
+            .map(|p| format!("[{:?},{:?}]", p[0], p[1]))
+            .collect();
+        let c = read_str(&format!(
+            r#"{{"type":"Polygon","coordinates":[[{}]]}}"#,
+            text.join(",")
+        ))
+        .unwrap();
+        assert_eq!(points(&c[0]), ring);
+    }
+
     #[test]
     fn polygon_with_hole() {
         let c = read_str(&format!(
