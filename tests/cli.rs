@@ -2,13 +2,15 @@
 //! good inputs give a mesh and a report; bad inputs give a non-zero exit, a message on stderr
 //! that names the file, no panic, and no file left behind.
 
+mod cli_support;
+
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
+
+use cli_support::{assert_refused, dcmesh, files_in, text};
 
 use serde_json::Value;
-
-const BIN: &str = env!("CARGO_BIN_EXE_dcmesh");
 
 /// A disc of radius 40 with a hole of radius 15, as elliptical arcs (the reader turns them into
 /// cubic Béziers). The y axis is flipped on reading; the shape does not care.
@@ -20,30 +22,9 @@ const DISC_WITH_HOLE: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 </svg>
 "#;
 
-fn run(args: &[&std::ffi::OsStr]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("the dcmesh binary runs")
-}
-
 /// `dcmesh tri INPUT -o OUTPUT [extra...]`.
 fn tri(input: &Path, output: &Path, extra: &[&str]) -> Output {
-    let mut args: Vec<&std::ffi::OsStr> = vec!["tri".as_ref(), input.as_os_str()];
-    args.extend(["-o".as_ref(), output.as_os_str()]);
-    args.extend(extra.iter().map(std::ffi::OsStr::new));
-    run(&args)
-}
-
-fn files_in(dir: &Path) -> BTreeSet<String> {
-    std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect()
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
+    dcmesh("tri", input, output, extra)
 }
 
 #[test]
@@ -250,30 +231,7 @@ fn rejects_with(
     let mut args = vec!["--report", report.to_str().unwrap()];
     args.extend_from_slice(extra);
     let out = tri(&input, &output, &args);
-    let stderr = text(&out.stderr);
-    assert!(
-        !out.status.success(),
-        "{name}: accepted\nstdout: {}\nstderr: {stderr}",
-        text(&out.stdout)
-    );
-    // An exit code (not a signal), and not the 101 of a panic.
-    assert!(
-        matches!(out.status.code(), Some(1 | 2)),
-        "{name}: killed or odd exit: {:?}\n{stderr}",
-        out.status
-    );
-    assert!(!stderr.contains("panicked"), "{name}: panicked: {stderr}");
-    assert!(
-        stderr.contains(named),
-        "{name}: the message does not name {named}: {stderr}"
-    );
-    assert!(stderr.contains("error"), "{name}: {stderr}");
-    assert_eq!(
-        files_in(dir.path()),
-        before,
-        "{name}: files left behind (stderr: {stderr})"
-    );
-    stderr
+    assert_refused(name, named, &out, dir.path(), &before)
 }
 
 #[test]

@@ -3,18 +3,18 @@
 //! exit, a message on stderr that names the file, no panic, and no file (nor temporary file)
 //! left behind.
 
+mod cli_support;
 mod shapes3d;
 
 use std::collections::BTreeSet;
-use std::ffi::OsStr;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
+
+use cli_support::{assert_refused, dcmesh, files_in, text};
 
 use dcmesh::geometry::surface::{Surface, shapes};
 use glam::DVec3;
 use serde_json::Value;
-
-const BIN: &str = env!("CARGO_BIN_EXE_dcmesh");
 
 /// Small enough to mesh in well under a second.
 const LEVEL: &str = "4";
@@ -26,24 +26,7 @@ fn ball() -> Surface {
 
 /// `dcmesh tet INPUT -o OUTPUT [extra...]`.
 fn tet(input: &Path, output: &Path, extra: &[&str]) -> Output {
-    let mut args: Vec<&OsStr> = vec!["tet".as_ref(), input.as_os_str()];
-    args.extend(["-o".as_ref(), output.as_os_str()]);
-    args.extend(extra.iter().map(OsStr::new));
-    Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("the dcmesh binary runs")
-}
-
-fn files_in(dir: &Path) -> BTreeSet<String> {
-    std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect()
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
+    dcmesh("tet", input, output, extra)
 }
 
 fn read_json(path: &Path) -> Value {
@@ -270,29 +253,7 @@ fn rejects(name: &str, content: Option<&[u8]>) -> String {
             report.to_str().unwrap(),
         ],
     );
-    let stderr = text(&out.stderr);
-    assert!(
-        !out.status.success(),
-        "{name}: accepted\nstdout: {}\nstderr: {stderr}",
-        text(&out.stdout)
-    );
-    assert!(
-        matches!(out.status.code(), Some(1 | 2)),
-        "{name}: killed or odd exit: {:?}\n{stderr}",
-        out.status
-    );
-    assert!(!stderr.contains("panicked"), "{name}: panicked: {stderr}");
-    assert!(
-        stderr.contains(name),
-        "{name}: the message does not name the file: {stderr}"
-    );
-    assert!(stderr.contains("error"), "{name}: {stderr}");
-    assert_eq!(
-        files_in(dir.path()),
-        before,
-        "{name}: files left behind (stderr: {stderr})"
-    );
-    stderr
+    assert_refused(name, name, &out, dir.path(), &before)
 }
 
 /// A unit cube with its top face (two triangles) missing.

@@ -4,12 +4,14 @@
 //! process while the output file is open.
 #![cfg(target_os = "linux")]
 
+mod cli_support;
+
 use std::collections::BTreeSet;
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_dcmesh");
+use cli_support::{BIN, files_in};
 
 const CIRCLE: &str =
     r#"<svg xmlns="http://www.w3.org/2000/svg"><circle cx="50" cy="50" r="40"/></svg>"#;
@@ -27,13 +29,6 @@ fn tri(input: &Path, output: &Path, extra: &[&str]) -> Command {
         ])
         .args(extra);
     command
-}
-
-fn files_in(dir: &Path) -> BTreeSet<String> {
-    std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect()
 }
 
 /// True when process `pid` has a file open in `dir` other than `except`: the output being

@@ -3,32 +3,16 @@
 //! progress lines, wall and stage times). Inputs are written into temporary directories; every
 //! mesh is read back from the file the binary wrote.
 
+mod cli_support;
 mod shapes3d;
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use cli_support::{BIN, dcmesh, text};
 use glam::DVec3;
 use serde_json::Value;
-
-const BIN: &str = env!("CARGO_BIN_EXE_dcmesh");
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-/// `dcmesh MODE INPUT -o OUTPUT [extra...]`.
-fn dcmesh(mode: &str, input: &Path, output: &Path, extra: &[&str]) -> Output {
-    Command::new(BIN)
-        .arg(mode)
-        .arg(input)
-        .arg("-o")
-        .arg(output)
-        .args(extra)
-        .output()
-        .expect("the dcmesh binary runs")
-}
 
 /// Runs and asserts a zero exit with no panic.
 fn succeeds(mode: &str, input: &Path, output: &Path, extra: &[&str]) -> Output {

@@ -226,29 +226,7 @@ fn region_boundary<const N: usize>(mesh: &Mesh<N>, region: Region) -> Vec<[u32; 
 /// oriented), so a face between the regions appears once in each group. Only the vertices
 /// of the written faces are written.
 pub fn write<const N: usize>(w: &mut dyn Write, mesh: &Mesh<N>) -> std::io::Result<()> {
-    let invalid = |message: String| io::Error::new(io::ErrorKind::InvalidInput, message);
-    if N != 3 && N != 4 {
-        return Err(invalid(format!(
-            "cannot write elements with {N} vertices as OBJ (only triangles and tetrahedra)"
-        )));
-    }
-    if mesh.regions.len() != mesh.elements.len() {
-        return Err(invalid(format!(
-            "the mesh has {} elements but {} region tags",
-            mesh.elements.len(),
-            mesh.regions.len()
-        )));
-    }
-    let n = mesh.vertices.len();
-    if let Some(i) = mesh
-        .elements
-        .iter()
-        .position(|e| e.iter().any(|&v| v as usize >= n))
-    {
-        return Err(invalid(format!(
-            "element {i} refers to a vertex beyond the {n} vertices"
-        )));
-    }
+    super::medit::check_mesh(mesh)?;
 
     let mut groups: Vec<(Region, Vec<[u32; 3]>)> = Vec::new();
     for region in [Region::Interior, Region::Exterior] {
@@ -265,7 +243,7 @@ pub fn write<const N: usize>(w: &mut dyn Write, mesh: &Mesh<N>) -> std::io::Resu
         groups.push((region, faces));
     }
     // Keep only the vertices of the faces, in order of first use.
-    let mut new_index = vec![u32::MAX; n];
+    let mut new_index = vec![u32::MAX; mesh.vertices.len()];
     let mut used = Vec::new();
     for (_, faces) in &mut groups {
         for face in faces.iter_mut() {
