@@ -20,6 +20,7 @@ fn main() {
     let options = Options {
         region: RegionSelection::Both,
         max_level: level,
+        tolerance: std::env::var("TOL").map_or(Options::tri().tolerance, |t| t.parse().unwrap()),
         extra_minimizers: std::env::var("NOX").is_err(),
         quality: std::env::var("NOQ").is_err(),
         ..Options::tri()

@@ -112,6 +112,35 @@ fn cell_scores(samples: &[GridSample], m: DVec3, extra: DVec3, mask: u32) -> Sma
     scores
 }
 
+/// The scores of the cell's fan and fillers when an extra minimizer at `extra` would take the
+/// edges of one side (for each side whose edges form one contiguous run), without the
+/// triangles across sign-change edges. The minimize stage scores its candidates with these:
+/// the next stage may take those edges from a lopsided minimizer, so the edges need not pull
+/// the minimizer towards them (measured: 3.4° on the ellipse at 1e-5, a minimizer pulled next
+/// to a snapped point by the fan of the far side, which the extra minimizer then took anyway).
+pub(crate) fn one_side_scores(
+    samples: &[GridSample],
+    m: DVec3,
+    extra: DVec3,
+) -> SmallVec<[SmallVec<[f64; 12]>; 2]> {
+    let n = samples.len();
+    let kinds: SmallVec<[EdgeKind; 8]> = (0..n)
+        .map(|k| edge_kind(&samples[k], &samples[(k + 1) % n]))
+        .collect();
+    [Sign::Inside, Sign::Outside]
+        .into_iter()
+        .filter_map(|side| {
+            let mask = (0..n)
+                .filter(|&k| kinds[k] == EdgeKind::Side(side))
+                .fold(0u32, |acc, k| acc | 1 << k);
+            let ends = (0..n)
+                .filter(|&k| (mask >> k & 1) != (mask >> ((k + n - 1) % n) & 1))
+                .count();
+            (ends == 2).then(|| cell_scores(samples, m, extra, mask))
+        })
+        .collect()
+}
+
 /// A maximal run of polygon edges on one side of the curve, with that side.
 type Run = (SmallVec<[usize; 8]>, Option<Sign>);
 

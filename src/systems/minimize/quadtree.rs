@@ -30,6 +30,7 @@ use crate::resources::{CellIndex, CurveInput, Domain};
 
 use crate::geometry::angles::orient2;
 use crate::systems::adjust::GridTable;
+use crate::systems::extra_minimizer::quadtree::one_side_scores;
 use crate::systems::quadtree::{Side, across, cell_polygon};
 use crate::systems::quality::quadtree::{SCORE_MARGIN, ScoreFloor, fast_score_2d};
 use crate::systems::{GridSample, GridView};
@@ -537,6 +538,45 @@ fn minimizer_scores(
     scores
 }
 
+/// True when the next stage may give the cell an extra minimizer beside `m` (it lies farther
+/// than side/4 from the centre and not on a polygon vertex).
+fn lopsided(samples: &[GridSample], m: DVec3, center: DVec3, size: f64) -> bool {
+    (m - center).length() > size * 0.25 && on_vertex(samples, m).is_none()
+}
+
+/// Sorted scores of a slide candidate: [`minimizer_scores`], or for a lopsided candidate
+/// (with extra minimizers on) the better of those and of an extra minimizer at the centre
+/// taking the edges of one side ([`one_side_scores`]), as the next stage may choose.
+fn candidate_scores(
+    samples: &[GridSample],
+    m: DVec3,
+    across_edges: &[Option<DVec3>],
+    extra: Option<(DVec3, f64)>,
+) -> SmallVec<[f64; 16]> {
+    let mut best = minimizer_scores(samples, m, across_edges);
+    let Some((center, _)) = extra.filter(|&(c, s)| lopsided(samples, m, c, s)) else {
+        return best;
+    };
+    let n = samples.len();
+    let mut across: SmallVec<[f64; 4]> = SmallVec::new();
+    for k in 0..n {
+        let (a, b) = (&samples[k], &samples[(k + 1) % n]);
+        if let Some(other) = across_edges[k].filter(|_| is_sign_change(a, b)) {
+            across.push(fast_score_2d(a.position, other, m));
+            across.push(fast_score_2d(b.position, m, other));
+        }
+    }
+    for fan in one_side_scores(samples, m, center) {
+        let mut scores: SmallVec<[f64; 16]> =
+            fan.into_iter().chain(across.iter().copied()).collect();
+        scores.sort_unstable_by(f64::total_cmp);
+        if leximin_better(&scores, &best) {
+            best = scores;
+        }
+    }
+    best
+}
+
 /// The worst of those scores, or anything below `floor` as soon as one is.
 fn minimizer_worst(
     samples: &[GridSample],
@@ -575,8 +615,10 @@ fn slide(
     sees: fn(&[GridSample], DVec3) -> bool,
     center: DVec3,
     size: f64,
+    extra: bool,
 ) -> DVec3 {
-    let mut best = (minimizer_scores(samples, m, across_edges), m);
+    let extra = extra.then_some((center, size));
+    let mut best = (candidate_scores(samples, m, across_edges, extra), m);
     if !in_cell(center, size, m) && on_vertex(samples, m).is_none() {
         // A start outside the cell (a fallback) loses against any candidate in it.
         best.0 = SmallVec::from_slice(&[-1000.0]);
@@ -590,15 +632,18 @@ fn slide(
     };
     let mut floor = ScoreFloor::new(floor_of(&best.0));
     let mut consider = |c: DVec3| {
+        // (A lopsided candidate may be saved by an extra minimizer: no early exit.)
         let mut passes = true;
-        for_minimizer_triangles(samples, c, across_edges, |a, b, c| {
-            passes = floor.passes(a, b, c);
-            passes
-        });
+        if extra.is_none() || !lopsided(samples, c, center, size) {
+            for_minimizer_triangles(samples, c, across_edges, |a, b, c| {
+                passes = floor.passes(a, b, c);
+                passes
+            });
+        }
         if !passes || !sees(samples, c) {
             return;
         }
-        let scores = minimizer_scores(samples, c, across_edges);
+        let scores = candidate_scores(samples, c, across_edges, extra);
         if leximin_better(&scores, &best.0) {
             floor = ScoreFloor::new(floor_of(&scores));
             best = (scores, c);
@@ -741,6 +786,7 @@ pub fn minimize_quadtree(world: &mut World) -> Result {
                         sees,
                         domain.cell_center(c.key),
                         domain.cell_size(c.key),
+                        repair,
                     )
                 })
                 .collect();
