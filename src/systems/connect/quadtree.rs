@@ -20,9 +20,11 @@ use crate::components::{CellMinimizers, ExtraSides, Position, Sign, VertexId};
 use crate::mesh::{Region, TriMesh};
 use crate::resources::{CurveInput, MeshOutput, VertexCount};
 
+use crate::geometry::angles::orient2;
 use crate::systems::adjust::GridTable;
 use crate::systems::minimize::CellClass;
 use crate::systems::minimize::quadtree::{QuadCells, on_vertex};
+use crate::systems::quality::quadtree::fast_score_2d;
 
 fn region_of(sign: Sign) -> Region {
     match sign {
@@ -34,6 +36,31 @@ fn region_of(sign: Sign) -> Region {
 /// What connect needs of a cell's minimizers: (position, vertex) of the primary one and of the
 /// extra one, and the extra sides.
 type CellApexes = ((DVec3, u32), Option<(DVec3, u32)>, u32);
+
+/// The apex (position, vertex) of polygon edge k of a cell: its extra minimizer when the edge is
+/// one of the extra sides, else its minimizer.
+fn edge_apex(&(primary, extra, mask): &CellApexes, k: usize) -> (DVec3, u32) {
+    match extra {
+        Some(e) if mask >> k & 1 == 1 => e,
+        _ => primary,
+    }
+}
+
+/// Where an edge (a, b) has one end snapped, its two cones (a, b, m) and (b, a, m') (m in the
+/// cell on the left of a -> b) may be split on the diagonal m m' instead, as the paper's rule
+/// for an edge whose ends have different signs does: (a, m', m) and (b, m, m'). Taken when both
+/// are positive and the worse is better than the worse cone. The cone's angle at the snapped
+/// end is set by the other end's distance to the curve, which at a 2:1 level change is a
+/// quarter of the edge (measured: 14.2° on the flower at 1e-5; split, 39°).
+/// Called with `a` the end of smaller key, so both cells decide alike.
+pub fn split_on_diagonal(a: DVec3, b: DVec3, m: DVec3, other: DVec3) -> bool {
+    if orient2(a, other, m) <= 0.0 || orient2(b, m, other) <= 0.0 {
+        return false;
+    }
+    let cones = fast_score_2d(a, b, m).min(fast_score_2d(b, a, other));
+    let split = fast_score_2d(a, other, m).min(fast_score_2d(b, m, other));
+    split > cones
+}
 
 /// Builds all triangles and the vertex array.
 pub fn connect_quadtree(world: &mut World) -> Result {
@@ -75,7 +102,8 @@ pub fn connect_quadtree(world: &mut World) -> Result {
         cells
             .par_iter()
             .zip(&apexes)
-            .flat_map_iter(|(cell, &((m, m_id), extra, mask))| {
+            .flat_map_iter(|(cell, apexes_of_cell)| {
+                let &((_, m_id), extra, mask) = apexes_of_cell;
                 let mut out: SmallVec<[([u32; 3], Region); 12]> = SmallVec::new();
                 let samples = cell.samples(grid);
                 let n = samples.len();
@@ -123,10 +151,33 @@ pub fn connect_quadtree(world: &mut World) -> Result {
                         }
                         continue;
                     }
-                    let (apex, apex_id) = match extra {
-                        Some(e) if this_in => e,
-                        _ => (m, m_id),
-                    };
+                    let (apex, apex_id) = edge_apex(&apexes_of_cell, k);
+                    if a.sign.is_zero() != b.sign.is_zero()
+                        && let Some(other) = cell.across(k)
+                        && let Some(j) = (0..cells[other].len as usize).find(|&j| {
+                            let p = &cells[other].polygon;
+                            let len = cells[other].len as usize;
+                            p[j] == cell.polygon[(k + 1) % n] && p[(j + 1) % len] == cell.polygon[k]
+                        })
+                    {
+                        let (far, far_id) = edge_apex(&apexes[other], j);
+                        let distinct = ![a.vertex, b.vertex].contains(&apex_id)
+                            && ![a.vertex, b.vertex].contains(&far_id);
+                        let split = distinct
+                            && if a.key < b.key {
+                                split_on_diagonal(a.position, b.position, apex, far)
+                            } else {
+                                split_on_diagonal(b.position, a.position, far, apex)
+                            };
+                        if split {
+                            if a.key < b.key {
+                                let region = edge_region(k, apex);
+                                out.push(([a.vertex, far_id, apex_id], region));
+                                out.push(([b.vertex, apex_id, far_id], region));
+                            }
+                            continue;
+                        }
+                    }
                     out.push(([a.vertex, b.vertex, apex_id], edge_region(k, apex)));
                 }
                 // The two triangles at a minimizer on a polygon vertex have no area.

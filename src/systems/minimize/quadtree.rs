@@ -128,8 +128,8 @@ pub struct QuadCell {
     pub polygon: [u32; 8],
     /// Side of the cell each polygon edge (from vertex k to k + 1) lies on.
     pub sides: [Side; 8],
-    /// For a sign-change edge, the index in [`QuadCells::cells`] of the cell across it;
-    /// `u32::MAX` otherwise.
+    /// For a sign-change edge or an edge with one end snapped, the index in
+    /// [`QuadCells::cells`] of the cell across it; `u32::MAX` otherwise.
     pub across: [u32; 8],
     /// The boundary primitives of the cell.
     pub primitives: SmallVec<[u32; 6]>,
@@ -145,7 +145,7 @@ impl QuadCell {
             .collect()
     }
 
-    /// The cell across polygon edge k, if that edge changes sign.
+    /// The cell across polygon edge k, if that edge changes sign or has one end snapped.
     #[inline]
     pub fn across(&self, k: usize) -> Option<usize> {
         (self.across[k] != NONE).then_some(self.across[k] as usize)
@@ -247,12 +247,10 @@ fn build_cell(
         _ => CellClass::Boundary,
     };
     let mut neighbours = [NONE; 8];
-    if inside && outside {
-        for k in 0..len {
-            let next = (k + 1) % len;
-            if !is_sign_change(sample(k), sample(next)) {
-                continue;
-            }
+    for k in 0..len {
+        let next = (k + 1) % len;
+        let (a, b) = (sample(k), sample(next));
+        if is_sign_change(a, b) || a.sign.is_zero() != b.sign.is_zero() {
             neighbours[k] = across(key, sides[k], keys[k], keys[next])
                 .and_then(|p| index.leaf_at(p, key.level))
                 .and_then(|(_, e)| slot_of.get(e.index_u32() as usize).copied())
