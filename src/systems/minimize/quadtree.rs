@@ -30,6 +30,7 @@ use crate::resources::{CellIndex, CurveInput, Domain};
 
 use crate::geometry::angles::orient2;
 use crate::systems::adjust::GridTable;
+use crate::systems::connect::quadtree::split_on_diagonal;
 use crate::systems::extra_minimizer::quadtree::one_side_scores;
 use crate::systems::quadtree::{Side, across, cell_polygon};
 use crate::systems::quality::quadtree::{SCORE_MARGIN, ScoreFloor, fast_score_2d};
@@ -497,8 +498,8 @@ fn for_slide_candidates(curve: &Curve, segments: &[u32], mut visit: impl FnMut(D
 }
 
 /// Calls `visit` with the triangles of a boundary cell that have `m` as a vertex, with the
-/// neighbours' minimizers across sign-change edges at `across_edges[k]`; stops when `visit`
-/// returns false.
+/// neighbours' minimizers across sign-change edges and edges with one end snapped at
+/// `across_edges[k]`; stops when `visit` returns false.
 #[inline]
 fn for_minimizer_triangles(
     samples: &[GridSample],
@@ -515,8 +516,27 @@ fn for_minimizer_triangles(
             {
                 return;
             }
-        } else if a.position != m && b.position != m && !visit(a.position, b.position, m) {
-            return;
+        } else if a.position != m && b.position != m {
+            // An edge with one end snapped may be split on the diagonal to the neighbour's
+            // minimizer, as connect decides.
+            let split = across_edges[k]
+                .filter(|&o| {
+                    a.sign.is_zero() != b.sign.is_zero() && o != a.position && o != b.position
+                })
+                .filter(|&o| {
+                    if a.key < b.key {
+                        split_on_diagonal(a.position, b.position, m, o)
+                    } else {
+                        split_on_diagonal(b.position, a.position, o, m)
+                    }
+                });
+            let go_on = match split {
+                Some(o) => visit(a.position, o, m) && visit(b.position, m, o),
+                None => visit(a.position, b.position, m),
+            };
+            if !go_on {
+                return;
+            }
         }
     }
 }
