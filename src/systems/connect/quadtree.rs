@@ -21,6 +21,7 @@ use crate::mesh::{Region, TriMesh};
 use crate::resources::{CurveInput, MeshOutput, VertexCount};
 
 use crate::geometry::angles::orient2;
+use crate::systems::GridSample;
 use crate::systems::adjust::GridTable;
 use crate::systems::minimize::CellClass;
 use crate::systems::minimize::quadtree::{QuadCells, on_vertex};
@@ -60,6 +61,28 @@ pub fn split_on_diagonal(a: DVec3, b: DVec3, m: DVec3, other: DVec3) -> bool {
     let cones = fast_score_2d(a, b, m).min(fast_score_2d(b, a, other));
     let split = fast_score_2d(a, other, m).min(fast_score_2d(b, m, other));
     split > cones
+}
+
+/// The far apex to split the cone (a, b, apex) with, if the edge has one end snapped, `other`
+/// (the cell across's apex) is given and [`split_on_diagonal`] takes the split. The minimize
+/// and extra-minimizer stages score their choices with the same decision.
+pub fn split_partner(
+    a: &GridSample,
+    b: &GridSample,
+    apex: DVec3,
+    other: Option<DVec3>,
+) -> Option<DVec3> {
+    let other = other?;
+    let (p, q) = (a.position, b.position);
+    if a.sign.is_zero() == b.sign.is_zero() || [p, q].contains(&other) || [p, q].contains(&apex) {
+        return None;
+    }
+    let split = if a.key < b.key {
+        split_on_diagonal(p, q, apex, other)
+    } else {
+        split_on_diagonal(q, p, other, apex)
+    };
+    split.then_some(other)
 }
 
 /// Builds all triangles and the vertex array.
@@ -151,7 +174,7 @@ pub fn connect_quadtree(world: &mut World) -> Result {
                         }
                         continue;
                     }
-                    let (apex, apex_id) = edge_apex(&apexes_of_cell, k);
+                    let (apex, apex_id) = edge_apex(apexes_of_cell, k);
                     if a.sign.is_zero() != b.sign.is_zero()
                         && let Some(other) = cell.across(k)
                         && let Some(j) = (0..cells[other].len as usize).find(|&j| {
@@ -163,13 +186,7 @@ pub fn connect_quadtree(world: &mut World) -> Result {
                         let (far, far_id) = edge_apex(&apexes[other], j);
                         let distinct = ![a.vertex, b.vertex].contains(&apex_id)
                             && ![a.vertex, b.vertex].contains(&far_id);
-                        let split = distinct
-                            && if a.key < b.key {
-                                split_on_diagonal(a.position, b.position, apex, far)
-                            } else {
-                                split_on_diagonal(b.position, a.position, far, apex)
-                            };
-                        if split {
+                        if distinct && split_partner(&a, &b, apex, Some(far)).is_some() {
                             if a.key < b.key {
                                 let region = edge_region(k, apex);
                                 out.push(([a.vertex, far_id, apex_id], region));

@@ -25,6 +25,7 @@ use crate::resources::{Domain, RefineRequests};
 use crate::geometry::angles::orient2;
 use crate::systems::GridSample;
 use crate::systems::adjust::GridTable;
+use crate::systems::connect::quadtree::split_partner;
 use crate::systems::minimize::CellClass;
 use crate::systems::minimize::quadtree::{QuadCells, is_sign_change};
 use crate::systems::quality::quadtree::{ScoreFloor, fast_score_2d};
@@ -62,7 +63,9 @@ enum Part {
 }
 
 /// Calls `visit` with the fan and filler triangles of the cell (the `part` of them) when the
-/// edges in `mask` use `extra`; stops when `visit` returns false.
+/// edges in `mask` use `extra`; stops when `visit` returns false. A cone over an edge with one
+/// end snapped is split with the apex across (`across[k]`, the neighbour's minimizer) where
+/// connect would split it ([`split_partner`]).
 #[inline]
 fn for_cell_triangles(
     samples: &[GridSample],
@@ -70,6 +73,7 @@ fn for_cell_triangles(
     extra: DVec3,
     mask: u32,
     part: Part,
+    across: &[Option<DVec3>],
     mut visit: impl FnMut(DVec3, DVec3, DVec3) -> bool,
 ) {
     let n = samples.len();
@@ -93,7 +97,11 @@ fn for_cell_triangles(
         let is_sign_change = !a.sign.is_zero() && !b.sign.is_zero() && a.sign != b.sign;
         if !is_sign_change && (if this_in { moving } else { fixed }) {
             let apex = if this_in { extra } else { m };
-            if !visit(a.position, b.position, apex) {
+            let go_on = match split_partner(a, b, apex, across.get(k).copied().flatten()) {
+                Some(o) => visit(a.position, o, apex) && visit(b.position, apex, o),
+                None => visit(a.position, b.position, apex),
+            };
+            if !go_on {
                 return;
             }
         }
@@ -102,9 +110,15 @@ fn for_cell_triangles(
 
 /// Sorted angle scores of every fan and filler triangle of the cell when edges in `mask` use
 /// `extra`.
-fn cell_scores(samples: &[GridSample], m: DVec3, extra: DVec3, mask: u32) -> SmallVec<[f64; 12]> {
+fn cell_scores(
+    samples: &[GridSample],
+    m: DVec3,
+    extra: DVec3,
+    mask: u32,
+    across: &[Option<DVec3>],
+) -> SmallVec<[f64; 12]> {
     let mut scores = SmallVec::new();
-    for_cell_triangles(samples, m, extra, mask, Part::All, |a, b, c| {
+    for_cell_triangles(samples, m, extra, mask, Part::All, across, |a, b, c| {
         scores.push(fast_score_2d(a, b, c));
         true
     });
@@ -122,6 +136,7 @@ pub(crate) fn one_side_scores(
     samples: &[GridSample],
     m: DVec3,
     extra: DVec3,
+    across: &[Option<DVec3>],
 ) -> SmallVec<[SmallVec<[f64; 12]>; 2]> {
     let n = samples.len();
     let kinds: SmallVec<[EdgeKind; 8]> = (0..n)
@@ -136,7 +151,7 @@ pub(crate) fn one_side_scores(
             let ends = (0..n)
                 .filter(|&k| (mask >> k & 1) != (mask >> ((k + n - 1) % n) & 1))
                 .count();
-            (ends == 2).then(|| cell_scores(samples, m, extra, mask))
+            (ends == 2).then(|| cell_scores(samples, m, extra, mask, across))
         })
         .collect()
 }
@@ -152,7 +167,7 @@ pub fn choose_extra(
     center: DVec3,
     size: f64,
 ) -> Option<(DVec3, u32)> {
-    choose_extra_with(samples, m, center, size, None)
+    choose_extra_with(samples, m, center, size, None, &[])
 }
 
 /// [`choose_extra`] where the extra minimizer may also take an edge with both ends on the curve
@@ -163,6 +178,7 @@ pub fn choose_extra_with(
     center: DVec3,
     size: f64,
     inside: Option<&(dyn Fn(DVec3) -> bool + Sync)>,
+    across: &[Option<DVec3>],
 ) -> Option<(DVec3, u32)> {
     let n = samples.len();
     let kinds: SmallVec<[EdgeKind; 8]> = (0..n)
@@ -224,7 +240,7 @@ pub fn choose_extra_with(
             candidates.push(center + DVec3::new(x, y, 0.0) * (ring * size));
         }
     }
-    let baseline = cell_scores(samples, m, m, 0);
+    let baseline = cell_scores(samples, m, m, 0, across);
     let mut test = (f64::NAN, ScoreFloor::new(-180.0));
     let mut best: Option<(SmallVec<[f64; 12]>, DVec3, u32)> = None;
     for (run, side) in &runs {
@@ -239,7 +255,7 @@ pub fn choose_extra_with(
                     .collect();
                 // The triangles the extra minimizer's position does not change, scored once.
                 let mut fixed: SmallVec<[f64; 12]> = SmallVec::new();
-                for_cell_triangles(samples, m, m, mask, Part::Fixed, |a, b, c| {
+                for_cell_triangles(samples, m, m, mask, Part::Fixed, across, |a, b, c| {
                     fixed.push(fast_score_2d(a, b, c));
                     true
                 });
@@ -255,7 +271,7 @@ pub fn choose_extra_with(
                     }
                     let test = &test.1;
                     let mut passes = true;
-                    for_cell_triangles(samples, m, extra, mask, Part::Moving, |a, b, c| {
+                    for_cell_triangles(samples, m, extra, mask, Part::Moving, across, |a, b, c| {
                         passes = test.passes(a, b, c);
                         passes
                     });
@@ -272,7 +288,7 @@ pub fn choose_extra_with(
                         continue;
                     }
                     let mut scores = fixed.clone();
-                    for_cell_triangles(samples, m, extra, mask, Part::Moving, |a, b, c| {
+                    for_cell_triangles(samples, m, extra, mask, Part::Moving, across, |a, b, c| {
                         scores.push(fast_score_2d(a, b, c));
                         true
                     });
@@ -362,7 +378,14 @@ pub fn extra_minimizers_quadtree(world: &mut World) -> Result {
                         return Some(Outcome::Refine(c.key));
                     }
                 }
-                match choose_extra_with(&samples, m, center, size, Some(&inside)) {
+                let across: SmallVec<[Option<DVec3>; 8]> = (0..n)
+                    .map(|k| {
+                        c.across(k)
+                            .and_then(|j| primary_of(cells[j].entity))
+                            .map(|p| p.2)
+                    })
+                    .collect();
+                match choose_extra_with(&samples, m, center, size, Some(&inside), &across) {
                     Some((extra, mask)) => Some(Outcome::Extra(c.entity, primary, extra, mask)),
                     None if !fan_positive => Some(Outcome::Refine(c.key)),
                     None => None,

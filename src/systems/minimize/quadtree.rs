@@ -30,7 +30,7 @@ use crate::resources::{CellIndex, CurveInput, Domain};
 
 use crate::geometry::angles::orient2;
 use crate::systems::adjust::GridTable;
-use crate::systems::connect::quadtree::split_on_diagonal;
+use crate::systems::connect::quadtree::split_partner;
 use crate::systems::extra_minimizer::quadtree::one_side_scores;
 use crate::systems::quadtree::{Side, across, cell_polygon};
 use crate::systems::quality::quadtree::{SCORE_MARGIN, ScoreFloor, fast_score_2d};
@@ -519,18 +519,7 @@ fn for_minimizer_triangles(
         } else if a.position != m && b.position != m {
             // An edge with one end snapped may be split on the diagonal to the neighbour's
             // minimizer, as connect decides.
-            let split = across_edges[k]
-                .filter(|&o| {
-                    a.sign.is_zero() != b.sign.is_zero() && o != a.position && o != b.position
-                })
-                .filter(|&o| {
-                    if a.key < b.key {
-                        split_on_diagonal(a.position, b.position, m, o)
-                    } else {
-                        split_on_diagonal(b.position, a.position, o, m)
-                    }
-                });
-            let go_on = match split {
+            let go_on = match split_partner(a, b, m, across_edges[k]) {
                 Some(o) => visit(a.position, o, m) && visit(b.position, m, o),
                 None => visit(a.position, b.position, m),
             };
@@ -584,7 +573,7 @@ fn candidate_scores(
             across.push(fast_score_2d(b.position, m, other));
         }
     }
-    for fan in one_side_scores(samples, m, center) {
+    for fan in one_side_scores(samples, m, center, across_edges) {
         let mut scores: SmallVec<[f64; 16]> =
             fan.into_iter().chain(across.iter().copied()).collect();
         scores.sort_unstable_by(f64::total_cmp);
