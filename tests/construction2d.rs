@@ -55,10 +55,19 @@ fn construction(tolerance: f64) -> Options {
     }
 }
 
+/// What [`construction_misses`] checks beyond validity and repair rounds.
+#[derive(Clone, Copy, PartialEq)]
+enum Angles {
+    Ignored,
+    /// Every angle inside (MIN_DEG, MAX_DEG).
+    InRange,
+    /// Neither end of the range worse than at the previous, coarser tolerance.
+    NotWorseWithTolerance,
+}
+
 /// Meshes every input at the given tolerances, construction only, and returns what missed:
-/// invalid meshes and repair rounds, then (with `angles`) angles outside the range and a
-/// range that got worse as the tolerance tightened. Prints every measurement.
-fn construction_misses(tolerances: &[f64], angles: bool) -> Vec<String> {
+/// invalid meshes and repair rounds, then what `angles` asks. Prints every measurement.
+fn construction_misses(tolerances: &[f64], angles: Angles) -> Vec<String> {
     let mut misses = Vec::new();
     for (name, contours) in inputs() {
         let mut previous: Option<(f64, f64, f64)> = None;
@@ -77,15 +86,13 @@ fn construction_misses(tolerances: &[f64], angles: bool) -> Vec<String> {
             if runs != 1 {
                 misses.push(format!("{case}: needed {} repair round(s)", runs - 1));
             }
-            if !angles {
-                continue;
-            }
-            if lo <= MIN_DEG || hi >= MAX_DEG {
+            if angles == Angles::InRange && (lo <= MIN_DEG || hi >= MAX_DEG) {
                 misses.push(format!(
                     "{case}: angles [{lo:.2}°, {hi:.2}°] outside ({MIN_DEG}°, {MAX_DEG}°)"
                 ));
             }
-            if let Some((t, plo, phi)) = previous
+            if angles == Angles::NotWorseWithTolerance
+                && let Some((t, plo, phi)) = previous
                 && (lo < plo - 1e-9 || hi > phi + 1e-9)
             {
                 misses.push(format!(
@@ -101,24 +108,32 @@ fn construction_misses(tolerances: &[f64], angles: bool) -> Vec<String> {
 /// Valid meshes without a repair round at 1e-3 and 1e-4 (a few seconds).
 #[test]
 fn construction_is_valid_without_repair() {
-    let misses = construction_misses(&[1e-3, 1e-4], false);
+    let misses = construction_misses(&[1e-3, 1e-4], Angles::Ignored);
     assert!(misses.is_empty(), "{}", misses.join("\n"));
 }
 
 /// The same at 1e-5 (larger meshes).
 #[test]
-#[ignore]
 fn construction_is_valid_without_repair_at_1e_5() {
-    let misses = construction_misses(&[1e-5], false);
+    let misses = construction_misses(&[1e-5], Angles::Ignored);
     assert!(misses.is_empty(), "{}", misses.join("\n"));
 }
 
-/// The bound of issue 8, down to 1e-5, not worse as the tolerance tightens. Known to fail
-/// (measured down to 3.4° / up to 145.4°, see the issue note), so it is not run in CI.
+/// The bound of issue 8, at every tolerance down to 1e-5.
+#[test]
+fn construction_stays_in_range_down_to_1e_5() {
+    let misses = construction_misses(&[1e-3, 1e-4, 1e-5], Angles::InRange);
+    assert!(misses.is_empty(), "{}", misses.join("\n"));
+}
+
+/// Issue 8 also asks that the range never gets worse as the tolerance tightens. Known to fail:
+/// inside the bound the worst angle still moves with the tolerance (two circles 2% apart
+/// 27.66° at 1e-4, 18.85° at 1e-5; flower with a hole 23.83° -> 21.15°; circle 26.97° ->
+/// 26.84°), so it is not run in CI.
 #[test]
 #[ignore]
-fn construction_stays_in_range_down_to_1e_5() {
-    let misses = construction_misses(&[1e-3, 1e-4, 1e-5], true);
+fn construction_does_not_get_worse_as_the_tolerance_tightens() {
+    let misses = construction_misses(&[1e-3, 1e-4, 1e-5], Angles::NotWorseWithTolerance);
     assert!(misses.is_empty(), "{}", misses.join("\n"));
 }
 

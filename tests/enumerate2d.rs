@@ -42,11 +42,8 @@ fn quick_sweep_is_valid() {
     );
 }
 
-/// The bound of issue 8. Known to fail: the construction reaches about 1.8° / 158.3° on
-/// straight cuts (`docs/guarantee-2d.md` names the configurations and cuts), so it is not
-/// run in CI.
+/// The bound of issue 8 on every configuration and rule.
 #[test]
-#[ignore]
 fn quick_sweep_stays_in_range() {
     let table = sweep(&configurations(), 12, 3);
     let misses: Vec<String> = table
