@@ -174,15 +174,18 @@ pub enum Rule {
     ExtraFan,
     /// A filler (m, m', v) between a cell's minimizer and its extra minimizer.
     Filler,
+    /// An edge with one end snapped, split on the diagonal of its two cells' minimizers.
+    SnappedSplit,
 }
 
 impl Rule {
-    pub const ALL: [Rule; 5] = [
+    pub const ALL: [Rule; 6] = [
         Rule::InnerCentre,
         Rule::InnerBoundary,
         Rule::SignChange,
         Rule::ExtraFan,
         Rule::Filler,
+        Rule::SnappedSplit,
     ];
 
     pub fn name(self) -> &'static str {
@@ -192,6 +195,7 @@ impl Rule {
             Rule::SignChange => "sign-change edge",
             Rule::ExtraFan => "inner edge, extra minimizer",
             Rule::Filler => "filler (m, m', v)",
+            Rule::SnappedSplit => "edge with one end snapped, split",
         }
     }
 }
@@ -339,6 +343,36 @@ pub fn run_cut_with(
         kinds[id.0 as usize] = Some(*m);
     }
     let mesh = &world.resource::<MeshOutput<3>>().0;
+    let grid = world.resource::<crate::systems::adjust::GridTable>();
+    let cells = &world
+        .resource::<crate::systems::minimize::quadtree::QuadCells>()
+        .cells;
+    let polygon_of = |e: Entity| {
+        cells
+            .iter()
+            .find(|c| c.entity == e)
+            .map(|c| &c.polygon[..c.len as usize])
+    };
+    // A triangle (v, m, m') of two cells' minimizers: the split of an edge with one end
+    // snapped when v or the edge's other end (a neighbour of v in both polygons) is snapped.
+    let splits_snapped_edge =
+        |element: [u32; 3], grid_points: u32, a: &Minimizer, b: &Minimizer| {
+            let Some(&v) = element.iter().find(|&&v| v < grid_points) else {
+                return false;
+            };
+            let (Some(p), Some(q)) = (polygon_of(a.cell), polygon_of(b.cell)) else {
+                return false;
+            };
+            let around = |p: &[u32]| -> Vec<u32> {
+                let n = p.len();
+                p.iter()
+                    .position(|&s| s == v)
+                    .map_or(Vec::new(), |i| vec![p[(i + 1) % n], p[(i + n - 1) % n]])
+            };
+            let shared = around(p).into_iter().filter(|u| around(q).contains(u));
+            let snapped = |s: u32| grid.samples[s as usize].sign.is_zero();
+            snapped(v) || shared.into_iter().any(snapped)
+        };
     let boundary = world.resource::<crate::resources::CurveInput>().0.clone();
     let distance = move |p: DVec3| boundary.distance3(p);
     let (lo, hi) = domain.bounds();
@@ -360,6 +394,7 @@ pub fn run_cut_with(
             [m] if m.on_boundary => Rule::InnerBoundary,
             [_] => Rule::InnerCentre,
             [a, b] if a.cell == b.cell => Rule::Filler,
+            [a, b] if splits_snapped_edge(*element, grid_points, a, b) => Rule::SnappedSplit,
             _ => Rule::SignChange,
         };
         let angles = triangle_angles(points[0], points[1], points[2]);
