@@ -231,6 +231,13 @@ impl AngleRange {
         self.outside += usize::from(lo < target.0 || hi > target.1);
     }
 
+    /// Whether this range is worse than `other` at an end where it leaves `target`: a larger
+    /// maximum inside the target is no loss when the minimum rose out of a sliver.
+    pub fn worse_outside(&self, other: &AngleRange, target: (f64, f64)) -> bool {
+        (self.min_deg < other.min_deg && self.min_deg < target.0)
+            || (self.max_deg > other.max_deg && self.max_deg > target.1)
+    }
+
     /// The range of both sets.
     pub fn merge(self, other: AngleRange) -> AngleRange {
         AngleRange {
@@ -292,5 +299,31 @@ impl QualityOutcome {
             moved,
             flipped,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::AngleRange;
+
+    fn range(min_deg: f64, max_deg: f64) -> AngleRange {
+        AngleRange {
+            min_deg,
+            max_deg,
+            ..AngleRange::EMPTY
+        }
+    }
+
+    #[test]
+    fn worse_only_counts_outside_the_target() {
+        let target = (19.47, 141.06);
+        let construction = range(8.9, 134.5);
+        // The minimum rose into the target, the maximum grew but stays inside: better.
+        assert!(!range(20.5, 136.8).worse_outside(&construction, target));
+        // Worse below the target, or above it.
+        assert!(range(7.0, 130.0).worse_outside(&construction, target));
+        assert!(range(20.5, 142.0).worse_outside(&construction, target));
+        // Already outside above and no worse there: not worse.
+        assert!(!range(20.5, 150.0).worse_outside(&range(8.9, 150.0), target));
     }
 }

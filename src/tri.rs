@@ -140,8 +140,36 @@ pub fn mesh_curve(curve: Curve, options: &Options) -> Result<MeshResult<3>> {
     crate::mesher::checked(mesh_curve_unchecked(curve, options)?)
 }
 
-/// [`mesh_curve`] without the final check.
+/// Growths of the automatic root box (fractions of its side) tried in turn when its mesh fails
+/// the invariant check. The construction's rare failures (seen at acute corners of glyphs)
+/// depend on where the grid lines fall, so a box that moves them by a fraction of a cell
+/// usually passes. A box the caller set is kept as it is.
+const RETRY_GROWTHS: [f64; 2] = [0.0371, 0.0713];
+
+/// [`mesh_curve`] without the final check: the mesh comes back even when it is invalid, after
+/// the retries with a shifted root box ([`RETRY_GROWTHS`]) also failed.
 pub fn mesh_curve_unchecked(curve: Curve, options: &Options) -> Result<MeshResult<3>> {
-    let mut pipeline = pipeline(curve, options)?;
-    crate::mesher::run::<3>(&mut pipeline, options)
+    let once = |options: &Options| {
+        let mut pipeline = pipeline(curve.clone(), options)?;
+        crate::mesher::run::<3>(&mut pipeline, options)
+    };
+    let first = once(options)?;
+    if options.bbox.is_some() || first.check().is_valid() {
+        return Ok(first);
+    }
+    let (lo, hi) = first.root_box;
+    let side = (hi - lo).x;
+    for growth in RETRY_GROWTHS {
+        // Grown more on the low side, so that the grid also shifts against the input.
+        let (below, above) = (side * growth * 0.6, side * growth * 0.4);
+        let shifted = Options {
+            bbox: Some(((lo - below).to_array(), (hi + above).to_array())),
+            ..options.clone()
+        };
+        let retry = once(&shifted)?;
+        if retry.check().is_valid() {
+            return Ok(retry);
+        }
+    }
+    Ok(first)
 }

@@ -138,7 +138,8 @@ fn construction_does_not_get_worse_as_the_tolerance_tightens() {
 }
 
 /// With the quality stage (the default) the final range is never worse than the
-/// construction's, at either end: the stage is polish.
+/// construction's at an end where it leaves the target: the stage is polish. (A larger
+/// maximum still inside the target is allowed where it lifts the minimum.)
 #[test]
 fn quality_stage_never_worsens_the_construction() {
     for (name, contours) in inputs() {
@@ -154,8 +155,10 @@ fn quality_stage_never_worsens_the_construction() {
                 "{name} at {tolerance:e}: [{:.2}°, {:.2}°] -> [{:.2}°, {:.2}°]",
                 q.min_before, q.max_before, q.min_after, q.max_after
             );
+            let (lo, hi) = (dcmesh::TRI_MIN_ANGLE, dcmesh::TRI_MAX_ANGLE);
             assert!(
-                q.min_after >= q.min_before && q.max_after <= q.max_before,
+                (q.min_after >= q.min_before || q.min_after >= lo)
+                    && (q.max_after <= q.max_before || q.max_after <= hi),
                 "{name} at {tolerance:e}: the quality stage widened [{:.2}°, {:.2}°] to [{:.2}°, {:.2}°]",
                 q.min_before,
                 q.max_before,

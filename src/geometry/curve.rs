@@ -193,7 +193,7 @@ impl Curve {
             let range = w[0] as usize..w[1] as usize;
             decompose(&all[range.clone()], sampling, &mut is_sample[range]);
         }
-        let spacing = nearest_other_sample(&all, &is_sample, &grid, &segments);
+        let mut spacing = nearest_other_sample(&all, &is_sample, &grid, &segments);
         let mut turn_deg = vec![0.0; all.len()];
         for w in loop_starts.windows(2) {
             let (start, n) = (w[0] as usize, (w[1] - w[0]) as usize);
@@ -201,6 +201,13 @@ impl Curve {
                 let prev = all[start + (k + n - 1) % n];
                 let (here, next) = (all[start + k], all[start + (k + 1) % n]);
                 turn_deg[start + k] = (here - prev).angle_to(next - here).abs().to_degrees();
+            }
+        }
+        // A cell that cannot put its minimizer on a sharp corner cuts it by up to its side,
+        // whatever the distance to the next sample: cells at corners shrink to the tolerance.
+        for (s, &turn) in spacing.iter_mut().zip(&turn_deg) {
+            if turn > CORNER_TURN_DEG {
+                *s = s.min(sampling.chord_error);
             }
         }
         Ok(Curve {

@@ -828,8 +828,8 @@ pub fn improve_triangles_with_ranges(
     if bad.is_empty() {
         return (before, before, 0, 0);
     }
-    // Polish, not a crutch: a result whose worst angle (either end, both regions together) is
-    // worse than the construction's is dropped for the construction's mesh.
+    // Polish, not a crutch: a result that is worse than the construction's at an end where it
+    // leaves the target (both regions together) is dropped for the construction's mesh.
     let construction = mesh.clone();
     let mut topology = Topology::new(mesh);
     let on_curve: Vec<bool> = mobility
@@ -926,7 +926,7 @@ pub fn improve_triangles_with_ranges(
         ranges_of(&mesh.regions, &cosines)
     };
     let (b, a) = (before[0].merge(before[1]), after[0].merge(after[1]));
-    if a.min_deg < b.min_deg || a.max_deg > b.max_deg {
+    if a.worse_outside(&b, (crate::TRI_MIN_ANGLE, crate::TRI_MAX_ANGLE)) {
         *mesh = construction;
         return (before, before, 0, 0);
     }
