@@ -64,17 +64,25 @@ impl BoundaryFacets {
     /// Names for `components` interfaces and the box: `interface` alone for one component,
     /// else `interface_1`, `interface_2`, …, then `box`.
     pub fn names_for(components: usize) -> Vec<(u32, String)> {
-        let mut names: Vec<(u32, String)> = (1..=components as u32)
-            .map(|k| {
-                let name = if components == 1 {
-                    "interface".to_owned()
-                } else {
-                    format!("interface_{k}")
-                };
-                (k, name)
-            })
+        Self::with_box(Self::interface_names(components))
+    }
+
+    /// `interface` alone for one component (or none), else `interface_1`, `interface_2`, ….
+    pub fn interface_names(components: usize) -> Vec<String> {
+        if components <= 1 {
+            return vec!["interface".to_owned()];
+        }
+        (1..=components).map(|k| format!("interface_{k}")).collect()
+    }
+
+    /// Tags 1, 2, … for `interfaces`, then `box`.
+    pub fn with_box(interfaces: Vec<String>) -> Vec<(u32, String)> {
+        let mut names: Vec<(u32, String)> = interfaces
+            .into_iter()
+            .enumerate()
+            .map(|(k, name)| (k as u32 + 1, name))
             .collect();
-        names.push((components as u32 + 1, "box".to_owned()));
+        names.push((names.len() as u32 + 1, "box".to_owned()));
         names
     }
 }
@@ -165,6 +173,24 @@ impl<const N: usize> Mesh<N> {
             .collect()
     }
 
+    /// The material of element `e` while meshing: its label in the materials when set
+    /// (touching polygons), else its side's tag. Flips and region changes keep it.
+    #[inline]
+    pub fn material_of(&self, e: usize) -> u32 {
+        match &self.materials {
+            Some(m) => m.tags[e],
+            None => self.regions[e].tag(),
+        }
+    }
+
+    /// Gives element `t` the region and material of element `u`.
+    pub fn copy_material(&mut self, t: usize, u: usize) {
+        self.regions[t] = self.regions[u];
+        if let Some(m) = &mut self.materials {
+            m.tags[t] = m.tags[u];
+        }
+    }
+
     /// Number of boundary facets.
     pub fn facet_count(&self) -> usize {
         self.boundary.tags.len()
@@ -243,9 +269,10 @@ impl<const N: usize> Mesh<N> {
     /// component nearest to their centre) and faces of the mesh on a side of the root box
     /// `[lo, hi]`. `eps` is the distance within which a vertex counts as on the box.
     pub fn find_boundary(&mut self, root_box: (DVec3, DVec3), eps: f64, input: &dyn Boundary) {
-        let (component_of, components) = input.primitive_components();
-        let names = BoundaryFacets::names_for(components.max(1));
-        let box_tag = components.max(1) as u32 + 1;
+        let (component_of, interfaces) = input.interface_groups();
+        let components = interfaces.len();
+        let names = BoundaryFacets::with_box(interfaces);
+        let box_tag = components as u32 + 1;
         let (lo, hi) = root_box;
         let on_box = |facet: &[u32]| {
             let points: Vec<DVec3> = facet.iter().map(|&v| self.vertices[v as usize]).collect();

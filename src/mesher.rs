@@ -185,12 +185,25 @@ pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Result
     let world = pipeline.world();
     let boundary = world.resource::<InputBoundary>().0.clone();
     let root_box = world.resource::<Domain>().bounds();
-    let mut mesh = match options.regions {
-        RegionMode::Parity => mesh.filter(|r| region.keeps(r)),
-        RegionMode::Nested => {
+    // Touching polygons carry their loops' labels from connect; under `--regions nested`
+    // every region between nested boundaries gets a tag.
+    let materials = match (boundary.touching(), options.regions) {
+        (Some(touching), mode) => {
+            let labels = mesh.materials.take().map(|m| m.tags).unwrap_or_default();
+            Some(Materials::touching(
+                &labels,
+                touching,
+                mode == RegionMode::Nested,
+            ))
+        }
+        (None, RegionMode::Nested) => Some(Materials::nested(&mesh, boundary.as_ref())),
+        (None, RegionMode::Parity) => None,
+    };
+    let mut mesh = match materials {
+        None => mesh.filter(|r| region.keeps(r)),
+        Some(materials) => {
             // The selection goes by material: the interior is every region some input
             // component encloses (a cavity, a part in a part), the exterior the rest.
-            let materials = Materials::nested(&mesh, boundary.as_ref());
             let outside = |e: usize| materials.tags[e] == EXTERIOR_TAG;
             let keep = |e: usize| match region {
                 RegionSelection::Interior => !outside(e),

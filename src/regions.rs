@@ -11,6 +11,7 @@ use rayon::prelude::*;
 
 use crate::check::signed_measure;
 use crate::geometry::Boundary;
+use crate::geometry::curve::Touching;
 use crate::mesh::{Mesh, Region};
 
 /// Tag of the region outside every input component.
@@ -54,6 +55,11 @@ pub fn summary_of<const N: usize>(mesh: &Mesh<N>) -> Vec<RegionSummary> {
     }
 }
 
+/// Tag and name of the region outside every input component.
+fn exterior() -> (u32, String) {
+    (EXTERIOR_TAG, "exterior".to_string())
+}
+
 /// Tag and name of the region enclosed directly by input component `k` (from 0): the first
 /// keeps the interior's tag 1, the others follow the exterior's tag 2.
 pub fn component_tag(k: usize) -> (u32, String) {
@@ -62,6 +68,38 @@ pub fn component_tag(k: usize) -> (u32, String) {
 }
 
 impl Materials {
+    /// The raw labels of the connect stage with touching polygons (0 outside, 1 + k inside
+    /// loop k), unnamed until [`Materials::touching`] names them.
+    pub fn labels(labels: Vec<u32>) -> Materials {
+        Materials {
+            tags: labels,
+            names: Vec::new(),
+        }
+    }
+
+    /// Tags and names for the raw labels of touching polygons: loop k encloses the region of
+    /// [`component_tag`]`(k)`; outside every loop is the exterior, and so is a hole (a loop
+    /// inside an odd number of others) unless `nested`, where it is a region of its own.
+    pub fn touching(labels: &[u32], touching: &Touching, nested: bool) -> Materials {
+        let tag_of_label: Vec<(u32, String)> = std::iter::once(exterior())
+            .chain(touching.depth.iter().enumerate().map(|(k, &depth)| {
+                if depth % 2 == 1 && !nested {
+                    exterior()
+                } else {
+                    component_tag(k)
+                }
+            }))
+            .collect();
+        let tags: Vec<u32> = labels.iter().map(|&l| tag_of_label[l as usize].0).collect();
+        let mut names: Vec<(u32, String)> = tag_of_label
+            .into_iter()
+            .filter(|(t, _)| tags.contains(t))
+            .collect();
+        names.sort();
+        names.dedup();
+        Materials { tags, names }
+    }
+
     /// The default tags: the side of the input each element lies on.
     pub fn parity<const N: usize>(mesh: &Mesh<N>) -> Materials {
         let tags: Vec<u32> = mesh.regions.iter().map(|r| r.tag()).collect();
@@ -106,7 +144,7 @@ impl Materials {
                 (0..measures.len())
                     .filter(|&k| boundary.component_encloses(k, p))
                     .min_by(|&a, &b| measures[a].total_cmp(&measures[b]))
-                    .map_or((EXTERIOR_TAG, "exterior".to_string()), component_tag)
+                    .map_or_else(exterior, component_tag)
             })
             .collect();
         let tags = pieces.iter().map(|&p| piece_tag[p as usize].0).collect();

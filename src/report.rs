@@ -34,8 +34,10 @@ impl<const N: usize> MeshResult<N> {
     /// input's bounding-box diagonal.
     pub fn check(&self) -> MeshCheck {
         let (lo, hi) = self.boundary.bounds();
+        // Polygons that touch at a point pinch the regions there.
         let options = CheckOptions::with_domain(self.root_box.0, self.root_box.1)
-            .tolerance(1e-9 * (hi - lo).length());
+            .tolerance(1e-9 * (hi - lo).length())
+            .pinches(self.boundary.touching().is_some());
         let boundary = self.boundary.clone();
         let distance = move |p: DVec3| boundary.distance(p);
         check(&self.mesh, &options, Some(&distance))

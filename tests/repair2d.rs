@@ -1,6 +1,7 @@
-//! 2D repair of messy outlines (issue 13 item 2): a self-touching ring, a ring with a
-//! zero-width spike and a repeated point, and two rings touching along an edge are repaired,
-//! meshed validly (DESIGN.md §3 items 1-4) and warned about; `--no-repair` refuses them.
+//! 2D repair of messy outlines (issue 13 item 2): a self-touching ring and a ring with a
+//! zero-width spike and a repeated point are repaired, meshed validly (DESIGN.md §3 items 1-4)
+//! and warned about; `--no-repair` refuses them. (Two rings touching along an edge are no
+//! longer repaired: they are two regions, `tests/touching2d.rs`.)
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -10,7 +11,7 @@ use dcmesh::{Options, RegionSelection, tri};
 const BIN: &str = env!("CARGO_BIN_EXE_dcmesh");
 
 /// (file name, SVG path data, area of the even-odd fill before any pinch is opened).
-const CASES: [(&str, &str, f64); 3] = [
+const CASES: [(&str, &str, f64); 2] = [
     // The outer square's top side passes twice through (5, 10): a triangular hole hangs
     // from it, touching the outer ring at that one point. 100 - 8.
     (
@@ -23,12 +24,6 @@ const CASES: [(&str, &str, f64); 3] = [
         "spike.svg",
         "M 0 0 L 10 0 L 10 0 L 10 5 L 16 5 L 10 5 L 10 10 L 0 10 Z",
         100.0,
-    ),
-    // Two rings sharing part of an edge (x = 5, 1 <= y <= 4): 25 + 12.
-    (
-        "touching_rings.svg",
-        "M 0 0 L 5 0 L 5 5 L 0 5 Z M 5 1 L 9 1 L 9 4 L 5 4 Z",
-        37.0,
     ),
 ];
 

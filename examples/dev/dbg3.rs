@@ -54,7 +54,7 @@ fn main() {
     for (id, s, g) in q.iter(world) {
         let sign = match s {
             Sign::OnBoundary => "0",
-            Sign::Inside => "+",
+            Sign::Inside | Sign::Material(_) => "+",
             Sign::Outside => "-",
         };
         kinds.insert(id.0, format!("{sign}{:.3}", g.0));

@@ -316,8 +316,9 @@ pub(super) fn scan_faces<const N: usize>(mesh: &Mesh<N>) -> FaceScan {
 }
 
 /// Number of boundary faces (oriented tuples of `m` vertices) that have a sub-face not shared by
-/// exactly two faces with opposite orientations.
-pub(super) fn count_open_faces(faces: &[[u32; 3]], m: usize) -> usize {
+/// exactly two faces with opposite orientations (with `pinches`: by as many faces of one
+/// orientation as of the other).
+pub(super) fn count_open_faces(faces: &[[u32; 3]], m: usize, pinches: bool) -> usize {
     assert!(
         faces.len() < 1 << 31,
         "dcmesh::check: too many boundary faces"
@@ -338,7 +339,11 @@ pub(super) fn count_open_faces(faces: &[[u32; 3]], m: usize) -> usize {
         .collect();
     keys.par_sort_unstable();
     let bad = scan_groups(&keys, 32, Vec::new, |bad: &mut Vec<u32>, group| {
-        let closed = group.len() == 2 && (group[0] ^ group[1]) & 1 == 1;
+        let closed = if pinches {
+            2 * group.iter().filter(|&&k| k & 1 == 1).count() == group.len()
+        } else {
+            group.len() == 2 && (group[0] ^ group[1]) & 1 == 1
+        };
         if !closed {
             bad.extend(group.iter().map(|&k| (k as u32) >> 1));
         }

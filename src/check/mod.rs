@@ -87,6 +87,10 @@ pub struct CheckOptions {
     pub domain: Option<(DVec3, DVec3)>,
     /// Absolute distance from the input beyond which a boundary vertex is "far".
     pub boundary_tolerance: f64,
+    /// 2D: a region's boundary may touch itself at a vertex (as many boundary edges leave it
+    /// as arrive), as where input polygons touch at a point. Off by default: elsewhere such a
+    /// pinch is a topology error.
+    pub pinches: bool,
 }
 
 impl Default for CheckOptions {
@@ -94,6 +98,7 @@ impl Default for CheckOptions {
         CheckOptions {
             domain: None,
             boundary_tolerance: 1e-9,
+            pinches: false,
         }
     }
 }
@@ -105,7 +110,13 @@ impl CheckOptions {
         CheckOptions {
             domain: Some((min, max)),
             boundary_tolerance: 1e-9 * (max - min).length(),
+            pinches: false,
         }
+    }
+
+    /// The same options, allowing pinched 2D region boundaries or not.
+    pub fn pinches(self, pinches: bool) -> Self {
+        CheckOptions { pinches, ..self }
     }
 
     /// The same options with another absolute boundary tolerance.
@@ -408,7 +419,7 @@ pub fn check<const N: usize>(
     let mut open_boundary = 0;
     let mut pinched_vertices = 0;
     for list in &tuples {
-        open_boundary += count_open_faces(list, N - 1);
+        open_boundary += count_open_faces(list, N - 1, options.pinches && N == 3);
         if N == 4 {
             pinched_vertices += count_pinched(list);
         }

@@ -24,12 +24,16 @@ pub struct VertexId(pub u32);
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct GridSize(pub f64);
 
-/// Side of the input boundary: inside, outside, or snapped onto it.
+/// Side of the input boundary: inside, outside, or snapped onto it. With touching polygons
+/// (several materials) the inside is one sign per material: [`Sign::Inside`] is label 1 and
+/// [`Sign::Material`] the others ([`crate::geometry::Boundary::label`]).
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Sign {
     Inside,
     Outside,
     OnBoundary,
+    /// Inside the material of this label (2 or more).
+    Material(u32),
 }
 
 impl Sign {
@@ -41,5 +45,25 @@ impl Sign {
     /// The sign of a point off the boundary.
     pub fn of_side(inside: bool) -> Sign {
         if inside { Sign::Inside } else { Sign::Outside }
+    }
+
+    /// The sign of a point off the boundary with material label `label` (0 outside).
+    pub fn of_label(label: u32) -> Sign {
+        match label {
+            0 => Sign::Outside,
+            1 => Sign::Inside,
+            k => Sign::Material(k),
+        }
+    }
+
+    /// The material label: 0 outside, 1 inside, k for `Material(k)`; `u32::MAX` on the
+    /// boundary.
+    pub fn label(self) -> u32 {
+        match self {
+            Sign::Outside => 0,
+            Sign::Inside => 1,
+            Sign::Material(k) => k,
+            Sign::OnBoundary => u32::MAX,
+        }
     }
 }

@@ -131,13 +131,50 @@ pub struct Curve {
     pub max: DVec2,
     bands: ScanBands,
     grid: SegmentGrid,
+    /// Set when loops touch (share edges or points): the curve then separates several
+    /// materials, one per loop.
+    touching: Option<Box<Touching>>,
+}
+
+/// What a curve whose loops touch knows of them: each loop encloses a material of its own,
+/// and the edges two loops share are one interface between two materials.
+#[derive(Clone, Debug)]
+pub struct Touching {
+    /// For every segment, the other loop with a coincident segment (`u32::MAX`: none). Of two
+    /// coincident segments only the one of the lower loop is in the segment index.
+    pub shared_with: Vec<u32>,
+    /// Area each loop encloses.
+    pub area: Vec<f64>,
+    /// Number of other loops enclosing each loop (odd: a hole).
+    pub depth: Vec<u32>,
+    /// Points where loops meet at an end of a shared run or at a single point: kept as
+    /// corners (a minimizer there, no sliding over them).
+    pub junction: Vec<bool>,
+    /// The loop pairs that share segments, sorted (lower loop first).
+    pub pairs: Vec<[u32; 2]>,
+}
+
+/// How two loops meet, when they do.
+enum Contact {
+    /// Segments cross, or a loop touches or folds back on itself: refused.
+    Cross(DVec2),
+    /// Loops of different rings meet only along shared edges or at points.
+    Touch,
 }
 
 impl Curve {
     /// Builds the curve from closed polylines, dropping repeated points; fails on empty input,
     /// NaN, degenerate loops and self-intersections (with a message saying where). The size
     /// samples X are chosen among the vertices by `sampling` (see [`decompose`]).
+    /// Loops that touch one another (shared edges, single points) but do not overlap are
+    /// accepted: each then encloses a material of its own ([`Curve::touching`]).
     pub fn new(loops: Vec<Vec<DVec2>>, sampling: Sampling) -> Result<Curve, String> {
+        Curve::build(loops, sampling, false)
+    }
+
+    /// [`Curve::new`]; `noded` when the points of touching loops have been inserted into one
+    /// another's segments already.
+    fn build(loops: Vec<Vec<DVec2>>, sampling: Sampling, noded: bool) -> Result<Curve, String> {
         let mut all: Vec<DVec2> = loops.iter().flatten().copied().collect();
         if all.is_empty() {
             return Err("the input has no outline".into());
@@ -180,14 +217,30 @@ impl Curve {
             all.extend(ring);
             loop_starts.push(all.len() as u32);
         }
-        let grid = SegmentGrid::new(&all, &segments, min, max);
-        if let Some(at) = grid.find_intersection(&all, &segments) {
-            return Err(format!(
-                "the outline intersects itself near ({:.6}, {:.6})",
-                at.x, at.y
-            ));
-        }
+        let mut grid = SegmentGrid::new(&all, &segments, min, max, |_| true);
         let bands = ScanBands::new(&all, &segments, min, max);
+        let touching = match grid.find_intersection(&all, &segments, &segment_loop) {
+            Some(Contact::Cross(at)) => {
+                return Err(format!(
+                    "the outline intersects itself near ({:.6}, {:.6})",
+                    at.x, at.y
+                ));
+            }
+            Some(Contact::Touch) if !noded => {
+                let loops = node(&all, &loop_starts, &segment_loop, &grid);
+                return Curve::build(loops, sampling, true);
+            }
+            Some(Contact::Touch) => {
+                let touching =
+                    Touching::new(&all, &segments, &segment_loop, &loop_starts, &grid, &bands)?;
+                // The segment index keeps one of two coincident segments.
+                grid = SegmentGrid::new(&all, &segments, min, max, |s| {
+                    touching.shared_with[s] == u32::MAX || touching.shared_with[s] > segment_loop[s]
+                });
+                Some(Box::new(touching))
+            }
+            None => None,
+        };
         let mut is_sample = vec![false; all.len()];
         for w in loop_starts.windows(2) {
             let range = w[0] as usize..w[1] as usize;
@@ -201,6 +254,11 @@ impl Curve {
                 let prev = all[start + (k + n - 1) % n];
                 let (here, next) = (all[start + k], all[start + (k + 1) % n]);
                 turn_deg[start + k] = (here - prev).angle_to(next - here).abs().to_degrees();
+            }
+        }
+        if let Some(t) = &touching {
+            for (turn, _) in turn_deg.iter_mut().zip(&t.junction).filter(|(_, j)| **j) {
+                *turn = 180.0;
             }
         }
         // A cell that cannot put its minimizer on a sharp corner cuts it by up to its side,
@@ -221,7 +279,40 @@ impl Curve {
             max,
             bands,
             grid,
+            touching,
         })
+    }
+
+    /// The loops' materials when they touch one another, else `None` (one curve, two sides).
+    pub fn touching(&self) -> Option<&Touching> {
+        self.touching.as_deref()
+    }
+
+    /// The material label of `p`: with touching loops, 0 outside every loop and 1 + k inside
+    /// loop k (the innermost, when loops nest); otherwise 1 inside ([`Curve::is_inside`]) and
+    /// 0 outside.
+    pub fn label(&self, p: DVec2) -> u32 {
+        let Some(touching) = &self.touching else {
+            return u32::from(self.is_inside(p));
+        };
+        let mut odd = smallvec::SmallVec::new();
+        self.bands.odd_loops(
+            p,
+            &self.points,
+            &self.segments,
+            &self.segment_loop,
+            &mut odd,
+        );
+        odd.iter()
+            .min_by(|&&a, &&b| touching.area[a as usize].total_cmp(&touching.area[b as usize]))
+            .map_or(0, |&k| k + 1)
+    }
+
+    /// True when point `i` is where touching loops meet ([`Touching::junction`]).
+    pub fn is_junction(&self, i: u32) -> bool {
+        self.touching
+            .as_ref()
+            .is_some_and(|t| t.junction[i as usize])
     }
 
     /// True when the polyline turns by more than [`CORNER_TURN_DEG`] at point `i`: a feature
@@ -421,6 +512,14 @@ pub fn segment_meets_box(a: DVec2, b: DVec2, lo: DVec2, hi: DVec2) -> bool {
     true
 }
 
+/// Does the ray from `p` to +x cross the segment? Half-open in y, so that a vertex on the ray
+/// counts once.
+#[inline]
+fn ray_crosses(p: DVec2, points: &[DVec2], [a, b]: [u32; 2]) -> bool {
+    let (a, b) = (points[a as usize], points[b as usize]);
+    (a.y > p.y) != (b.y > p.y) && a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x) > p.x
+}
+
 /// Horizontal bands of segments for even-odd ray casting to +x.
 #[derive(Clone, Debug)]
 struct ScanBands {
@@ -460,17 +559,35 @@ impl ScanBands {
         }
         self.bands[self.band_of(p.y)]
             .iter()
-            .filter(|&&s| {
-                let [a, b] = segments[s as usize];
-                let (a, b) = (points[a as usize], points[b as usize]);
-                // Half-open rule in y so a vertex on the ray counts once.
-                if (a.y > p.y) == (b.y > p.y) {
-                    return false;
-                }
-                let x = a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x);
-                x > p.x
-            })
+            .filter(|&&s| ray_crosses(p, points, segments[s as usize]))
             .count()
+    }
+
+    /// The loops that a ray from `p` to +x crosses an odd number of times (those enclosing
+    /// `p`), into `out`.
+    fn odd_loops(
+        &self,
+        p: DVec2,
+        points: &[DVec2],
+        segments: &[[u32; 2]],
+        segment_loop: &[u32],
+        out: &mut smallvec::SmallVec<[u32; 8]>,
+    ) {
+        out.clear();
+        if !(p.y >= self.y0 && p.y <= self.y0 + self.height * self.bands.len() as f64) {
+            return;
+        }
+        let mut crossed: smallvec::SmallVec<[u32; 16]> = self.bands[self.band_of(p.y)]
+            .iter()
+            .filter(|&&s| ray_crosses(p, points, segments[s as usize]))
+            .map(|&s| segment_loop[s as usize])
+            .collect();
+        crossed.sort_unstable();
+        for run in crossed.chunk_by(|a, b| a == b) {
+            if run.len() % 2 == 1 {
+                out.push(run[0]);
+            }
+        }
     }
 }
 
@@ -484,7 +601,14 @@ struct SegmentGrid {
 }
 
 impl SegmentGrid {
-    fn new(points: &[DVec2], segments: &[[u32; 2]], min: DVec2, max: DVec2) -> SegmentGrid {
+    /// The grid of the segments that pass `keep`.
+    fn new(
+        points: &[DVec2],
+        segments: &[[u32; 2]],
+        min: DVec2,
+        max: DVec2,
+        keep: impl Fn(usize) -> bool,
+    ) -> SegmentGrid {
         let extent = (max - min).max(DVec2::splat((max - min).max_element() * 1e-3));
         let cell = (extent.x * extent.y / segments.len().max(1) as f64).sqrt() * 2.0;
         let dims = [
@@ -498,7 +622,7 @@ impl SegmentGrid {
             dims,
             cells: vec![Vec::new(); dims[0] * dims[1]],
         };
-        for (s, &[a, b]) in segments.iter().enumerate() {
+        for (s, &[a, b]) in segments.iter().enumerate().filter(|(s, _)| keep(*s)) {
             let (a, b) = (points[a as usize], points[b as usize]);
             let (lo, hi) = (grid.index(a.min(b)), grid.index(a.max(b)));
             for y in lo[1]..=hi[1] {
@@ -568,10 +692,18 @@ impl SegmentGrid {
         })
     }
 
-    /// Some point where two segments that are not neighbours in a loop meet, if any.
-    fn find_intersection(&self, points: &[DVec2], segments: &[[u32; 2]]) -> Option<DVec2> {
+    /// How the loops meet: a crossing (or a loop touching or folding back on itself) wins
+    /// over a touch between different loops; `None` when no two segments meet but neighbours.
+    fn find_intersection(
+        &self,
+        points: &[DVec2],
+        segments: &[[u32; 2]],
+        segment_loop: &[u32],
+    ) -> Option<Contact> {
         use rayon::prelude::*;
-        self.cells.par_iter().find_map_any(|cell| {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let touch = AtomicBool::new(false);
+        let cross = self.cells.par_iter().find_map_any(|cell| {
             for (i, &s) in cell.iter().enumerate() {
                 for &t in &cell[i + 1..] {
                     let ([a, b], [c, d]) = (segments[s as usize], segments[t as usize]);
@@ -600,12 +732,260 @@ impl SegmentGrid {
                         }
                         continue;
                     }
-                    if segments_intersect(pa, pb, pc, pd) {
+                    if !segments_intersect(pa, pb, pc, pd) {
+                        continue;
+                    }
+                    if segment_loop[s as usize] == segment_loop[t as usize] {
                         return Some((pa + pb) * 0.5);
                     }
+                    if let Some(at) = proper_crossing(pa, pb, pc, pd) {
+                        return Some(at);
+                    }
+                    touch.store(true, Ordering::Relaxed);
                 }
             }
             None
+        });
+        match cross {
+            Some(at) => Some(Contact::Cross(at)),
+            None if touch.into_inner() => Some(Contact::Touch),
+            None => None,
+        }
+    }
+
+    /// Every pair of segments of different loops that meet, as (segment, segment).
+    fn contacts(
+        &self,
+        points: &[DVec2],
+        segments: &[[u32; 2]],
+        segment_loop: &[u32],
+    ) -> Vec<[u32; 2]> {
+        let mut out = Vec::new();
+        for cell in &self.cells {
+            for (i, &s) in cell.iter().enumerate() {
+                for &t in &cell[i + 1..] {
+                    let ([a, b], [c, d]) = (segments[s as usize], segments[t as usize]);
+                    if segment_loop[s as usize] != segment_loop[t as usize]
+                        && segments_intersect(
+                            points[a as usize],
+                            points[b as usize],
+                            points[c as usize],
+                            points[d as usize],
+                        )
+                    {
+                        out.push([s.min(t), s.max(t)]);
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+}
+
+/// Where the segments ab and cd cross at a point inside both (exact test), if they do.
+fn proper_crossing(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> Option<DVec2> {
+    let (o1, o2) = (orient(a, b, c), orient(a, b, d));
+    let (o3, o4) = (orient(c, d, a), orient(c, d, b));
+    (o1 * o2 < 0.0 && o3 * o4 < 0.0).then(|| {
+        let t = o3 / (o3 - o4);
+        a + (b - a) * t
+    })
+}
+
+/// The loops again, with every point of another loop that lies inside one of their segments
+/// inserted there: loops that share part of an edge then share whole segments.
+fn node(
+    points: &[DVec2],
+    loop_starts: &[u32],
+    segment_loop: &[u32],
+    grid: &SegmentGrid,
+) -> Vec<Vec<DVec2>> {
+    // (segment, position along it, point) of every insertion.
+    let mut inserts: Vec<(u32, f64, DVec2)> = Vec::new();
+    for cell in &grid.cells {
+        for &s in cell {
+            let (a, b) = (
+                points[s as usize],
+                points[next_point(loop_starts, segment_loop, s)],
+            );
+            for &t in cell {
+                if segment_loop[t as usize] == segment_loop[s as usize] {
+                    continue;
+                }
+                let c = points[t as usize];
+                let along = (c - a).dot(b - a);
+                if orient(a, b, c) == 0.0 && along > 0.0 && along < (b - a).length_squared() {
+                    inserts.push((s, along / (b - a).length_squared(), c));
+                }
+            }
+        }
+    }
+    inserts.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)));
+    inserts.dedup_by(|x, y| x.0 == y.0 && x.2 == y.2);
+    let mut next = 0;
+    loop_starts
+        .windows(2)
+        .map(|w| {
+            let mut ring = Vec::with_capacity((w[1] - w[0]) as usize);
+            for s in w[0]..w[1] {
+                ring.push(points[s as usize]);
+                while next < inserts.len() && inserts[next].0 == s {
+                    ring.push(inserts[next].2);
+                    next += 1;
+                }
+            }
+            ring
+        })
+        .collect()
+}
+
+/// The index of the point after point (= segment) `s` along its loop.
+fn next_point(loop_starts: &[u32], segment_loop: &[u32], s: u32) -> usize {
+    let l = segment_loop[s as usize] as usize;
+    if s + 1 == loop_starts[l + 1] {
+        loop_starts[l] as usize
+    } else {
+        s as usize + 1
+    }
+}
+
+impl Touching {
+    /// Finds the shared segments and junctions of touching loops, and refuses loops whose
+    /// insides overlap (one inside the other while touching, or lying over each other).
+    fn new(
+        points: &[DVec2],
+        segments: &[[u32; 2]],
+        segment_loop: &[u32],
+        loop_starts: &[u32],
+        grid: &SegmentGrid,
+        bands: &ScanBands,
+    ) -> Result<Touching, String> {
+        use i_overlay::core::fill_rule::FillRule;
+        use i_overlay::core::overlay_rule::OverlayRule;
+        use i_overlay::float::single::SingleFloatOverlay;
+        let loops = loop_starts.len() - 1;
+        let ring = |k: usize| &points[loop_starts[k] as usize..loop_starts[k + 1] as usize];
+        let area: Vec<f64> = (0..loops).map(|k| polygon_area(ring(k)).abs()).collect();
+        let contacts = grid.contacts(points, segments, segment_loop);
+        let mut pairs: Vec<[u32; 2]> = contacts
+            .iter()
+            .map(|&[s, t]| {
+                let (a, b) = (segment_loop[s as usize], segment_loop[t as usize]);
+                [a.min(b), a.max(b)]
+            })
+            .collect();
+        pairs.sort_unstable();
+        pairs.dedup();
+        for &[a, b] in &pairs {
+            let as_xy =
+                |k: u32| -> Vec<[f64; 2]> { ring(k as usize).iter().map(|p| [p.x, p.y]).collect() };
+            let common: f64 = as_xy(a)
+                .overlay(&as_xy(b), OverlayRule::Intersect, FillRule::NonZero)
+                .iter()
+                .flatten()
+                .map(|r| {
+                    let r: Vec<DVec2> = r.iter().map(|&[x, y]| DVec2::new(x, y)).collect();
+                    polygon_area(&r)
+                })
+                .sum::<f64>()
+                .abs();
+            if common > 1e-9 * area[a as usize].min(area[b as usize]) {
+                let at = contacts
+                    .iter()
+                    .find(|&&[s, t]| {
+                        let l = [segment_loop[s as usize], segment_loop[t as usize]];
+                        l == [a, b] || l == [b, a]
+                    })
+                    .map_or(points[loop_starts[a as usize] as usize], |&[s, _]| {
+                        points[segments[s as usize][0] as usize]
+                    });
+                return Err(format!(
+                    "outlines {} and {} overlap (they may only touch) near ({:.6}, {:.6})",
+                    a + 1,
+                    b + 1,
+                    at.x,
+                    at.y
+                ));
+            }
+        }
+        // Coincident segments: the same two end points.
+        let key = |s: usize| {
+            let [a, b] = segments[s].map(|i| {
+                let p = points[i as usize];
+                [p.x.to_bits(), p.y.to_bits()]
+            });
+            [a.min(b), a.max(b)]
+        };
+        let mut shared_with = vec![u32::MAX; segments.len()];
+        for &[s, t] in &contacts {
+            if key(s as usize) == key(t as usize) {
+                shared_with[s as usize] = segment_loop[t as usize];
+                shared_with[t as usize] = segment_loop[s as usize];
+            }
+        }
+        let mut pairs: Vec<[u32; 2]> = (0..segments.len())
+            .filter(|&s| shared_with[s] != u32::MAX)
+            .map(|s| {
+                let (a, b) = (segment_loop[s], shared_with[s]);
+                [a.min(b), a.max(b)]
+            })
+            .collect();
+        pairs.sort_unstable();
+        pairs.dedup();
+        // A point met by another loop is a junction unless the loop runs along the same
+        // neighbour on both sides of it.
+        let mut met = vec![false; points.len()];
+        for &[s, t] in &contacts {
+            for (u, v) in [(s, t), (t, s)] {
+                for i in segments[u as usize] {
+                    let p = points[i as usize];
+                    let [c, d] = segments[v as usize];
+                    if p == points[c as usize] || p == points[d as usize] {
+                        met[i as usize] = true;
+                    }
+                }
+            }
+        }
+        let junction: Vec<bool> = (0..points.len())
+            .map(|i| {
+                let l = segment_loop[i] as usize;
+                let n = (loop_starts[l + 1] - loop_starts[l]) as usize;
+                let before = loop_starts[l] as usize + (i - loop_starts[l] as usize + n - 1) % n;
+                met[i] && !(shared_with[i] != u32::MAX && shared_with[i] == shared_with[before])
+            })
+            .collect();
+        // Depth: the loops other than k around a point just inside k.
+        let depth = (0..loops)
+            .map(|k| {
+                let (a, b) = (
+                    points[loop_starts[k] as usize],
+                    points[next_point(loop_starts, segment_loop, loop_starts[k])],
+                );
+                let left = DVec2::new(a.y - b.y, b.x - a.x) * 1e-6;
+                let inward = if polygon_area(ring(k)) > 0.0 {
+                    left
+                } else {
+                    -left
+                };
+                let mut odd = smallvec::SmallVec::new();
+                bands.odd_loops(
+                    (a + b) * 0.5 + inward,
+                    points,
+                    segments,
+                    segment_loop,
+                    &mut odd,
+                );
+                odd.iter().filter(|&&j| j as usize != k).count() as u32
+            })
+            .collect();
+        Ok(Touching {
+            shared_with,
+            area,
+            depth,
+            junction,
+            pairs,
         })
     }
 }
@@ -877,6 +1257,86 @@ mod tests {
         );
         let (s, _) = curve.walk(0, curve.points[0], -chord * 0.5);
         assert_eq!(s, 63);
+    }
+
+    #[test]
+    fn touching_loops_share_their_edge_once_and_meet_at_junctions() {
+        let curve =
+            Curve::new(vec![square(1.0, DVec2::ZERO), square(1.0, DVec2::X)], FINE).unwrap();
+        let touching = curve.touching().expect("the squares touch");
+        // The shared side: segment 1 of the first square, 3 of the second.
+        let shared: Vec<usize> = (0..8)
+            .filter(|&s| touching.shared_with[s] != u32::MAX)
+            .collect();
+        assert_eq!(shared, [1, 7]);
+        assert_eq!(touching.pairs, [[0, 1]]);
+        assert_eq!(touching.depth, [0, 0]);
+        let mut found = Vec::new();
+        curve.segments_in_box(DVec2::new(0.9, 0.4), DVec2::new(1.1, 0.6), &mut found);
+        assert_eq!(found, [1], "the segment index holds the shared side once");
+        let junctions: Vec<DVec2> = (0..8)
+            .filter(|&i| curve.is_junction(i))
+            .map(|i| curve.points[i as usize])
+            .collect();
+        assert_eq!(
+            junctions,
+            [DVec2::X, DVec2::ONE, DVec2::X, DVec2::ONE],
+            "the ends of the shared side, in both loops"
+        );
+        assert!(curve.is_corner(1) && curve.is_corner(4));
+        assert_eq!(curve.label(DVec2::new(0.5, 0.5)), 1);
+        assert_eq!(curve.label(DVec2::new(1.5, 0.5)), 2);
+        assert_eq!(curve.label(DVec2::new(2.5, 0.5)), 0);
+        // One curve alone: 1 inside, 0 outside, no materials.
+        let alone = Curve::new(vec![square(1.0, DVec2::ZERO)], FINE).unwrap();
+        assert!(alone.touching().is_none());
+        assert_eq!(alone.label(DVec2::new(0.5, 0.5)), 1);
+        assert_eq!(alone.label(DVec2::new(1.5, 0.5)), 0);
+    }
+
+    #[test]
+    fn a_corner_on_another_loops_side_is_inserted_there() {
+        // The small square's left corners lie inside the big one's right side.
+        let curve = Curve::new(
+            vec![square(3.0, DVec2::ZERO), square(1.0, DVec2::new(3.0, 1.0))],
+            FINE,
+        )
+        .unwrap();
+        assert_eq!(curve.loop_points(0).len(), 6, "two points inserted");
+        let touching = curve.touching().unwrap();
+        assert_eq!(
+            touching
+                .shared_with
+                .iter()
+                .filter(|&&l| l != u32::MAX)
+                .count(),
+            2
+        );
+        let inserted = [DVec2::new(3.0, 1.0), DVec2::new(3.0, 2.0)];
+        for (i, p) in curve.points.iter().enumerate() {
+            assert_eq!(curve.is_junction(i as u32), inserted.contains(p), "{p}");
+        }
+    }
+
+    #[test]
+    fn touching_loops_whose_insides_overlap_are_refused() {
+        let nested = vec![square(2.0, DVec2::ZERO), square(1.0, DVec2::new(0.0, 0.5))];
+        let error = Curve::new(nested, FINE).unwrap_err();
+        assert!(error.contains("outlines 1 and 2 overlap"), "{error}");
+        let twice = vec![square(1.0, DVec2::ZERO), square(1.0, DVec2::ZERO)];
+        assert!(Curve::new(twice, FINE).unwrap_err().contains("overlap"));
+        // A hole touching nothing and two touching squares beside it: depth 1 for the hole.
+        let curve = Curve::new(
+            vec![
+                square(4.0, DVec2::ZERO),
+                square(1.0, DVec2::ONE),
+                square(1.0, DVec2::new(4.0, 0.0)),
+            ],
+            FINE,
+        )
+        .unwrap();
+        assert_eq!(curve.touching().unwrap().depth, [0, 1, 0]);
+        assert_eq!(curve.label(DVec2::splat(1.5)), 2, "the innermost loop");
     }
 
     #[test]

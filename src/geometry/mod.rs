@@ -57,6 +57,27 @@ pub trait Boundary: Send + Sync + 'static {
     fn component_measure(&self, _k: usize) -> f64 {
         f64::NAN
     }
+    /// The material label of `p`: 1 inside and 0 outside, or with touching loops
+    /// ([`Boundary::touching`]) 1 + the innermost loop enclosing `p` (0 outside all).
+    fn label(&self, p: DVec3) -> u32 {
+        u32::from(self.is_inside(p))
+    }
+    /// The loops' materials when the input is polygons that touch, else `None`.
+    fn touching(&self) -> Option<&curve::Touching> {
+        None
+    }
+    /// The nearest point closer than `radius` to `p` where touching loops meet, among the
+    /// ends of `primitives` (none without touching loops).
+    fn junction_within(&self, _p: DVec3, _radius: f64, _primitives: &[u32]) -> Option<DVec3> {
+        None
+    }
+    /// The interface group of every primitive (from 0) and the groups' names: one per
+    /// component (`interface`, or `interface_1`, `interface_2`, … with several), and with
+    /// touching loops one more per pair sharing edges (`interface_1_2`: loops 1 and 2).
+    fn interface_groups(&self) -> (Vec<u32>, Vec<String>) {
+        let (of, components) = self.primitive_components();
+        (of, crate::mesh::BoundaryFacets::interface_names(components))
+    }
 }
 
 impl Boundary for curve::Curve {
@@ -127,5 +148,46 @@ impl Boundary for curve::Curve {
 
     fn component_measure(&self, k: usize) -> f64 {
         curve::polygon_area(self.loop_points(k)).abs()
+    }
+
+    fn label(&self, p: DVec3) -> u32 {
+        curve::Curve::label(self, p.truncate())
+    }
+
+    fn touching(&self) -> Option<&curve::Touching> {
+        curve::Curve::touching(self)
+    }
+
+    fn junction_within(&self, p: DVec3, radius: f64, primitives: &[u32]) -> Option<DVec3> {
+        self.touching()?;
+        primitives
+            .iter()
+            .flat_map(|&s| self.segments[s as usize])
+            .filter(|&i| self.is_junction(i))
+            .map(|i| self.points[i as usize].extend(0.0))
+            .map(|j| (j.distance(p), j))
+            .filter(|&(d, _)| d < radius)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, j)| j)
+    }
+
+    fn interface_groups(&self) -> (Vec<u32>, Vec<String>) {
+        let (mut of, loops) = self.primitive_components();
+        let mut names = crate::mesh::BoundaryFacets::interface_names(loops);
+        if let Some(t) = curve::Curve::touching(self) {
+            for (s, group) in of.iter_mut().enumerate() {
+                let other = t.shared_with[s];
+                if other != u32::MAX {
+                    let pair = [(*group).min(other), (*group).max(other)];
+                    *group = loops as u32 + t.pairs.binary_search(&pair).unwrap_or(0) as u32;
+                }
+            }
+            names.extend(
+                t.pairs
+                    .iter()
+                    .map(|[a, b]| format!("interface_{}_{}", a + 1, b + 1)),
+            );
+        }
+        (of, names)
     }
 }

@@ -196,8 +196,24 @@ fn collect_grid_points(world: &mut World) -> (Vec<NewPoint>, Vec<u32>) {
     (points, primitives)
 }
 
-/// Where a grid point goes and which side it is on.
+/// Where a grid point goes and which side it is on. Where touching loops meet closer than
+/// g/2, the point snaps onto that junction (instead of being pushed off it, which left the
+/// junction inside a cell side, where no minimizer can take it).
 pub fn adjusted(
+    boundary: &dyn crate::geometry::Boundary,
+    original: glam::DVec3,
+    grid: f64,
+    on_root_box: bool,
+    candidates: &[u32],
+) -> (glam::DVec3, Sign) {
+    if !on_root_box && let Some(j) = boundary.junction_within(original, grid * 0.5, candidates) {
+        return (j, Sign::OnBoundary);
+    }
+    adjusted_to_boundary(boundary, original, grid, on_root_box, candidates)
+}
+
+/// [`adjusted`] by the distance rule alone.
+fn adjusted_to_boundary(
     boundary: &dyn crate::geometry::Boundary,
     original: glam::DVec3,
     grid: f64,
@@ -208,14 +224,60 @@ pub fn adjusted(
         if hit.distance <= grid * 0.25 {
             return (hit.point, Sign::OnBoundary);
         }
-        let side = Sign::of_side(boundary.is_inside(original));
+        let side = Sign::of_label(boundary.label(original));
         if hit.distance < grid * 0.5 {
             let away = (original - hit.point) / hit.distance;
             return (hit.point + away * (grid * 0.5), side);
         }
         return (original, side);
     }
-    (original, Sign::of_side(boundary.is_inside(original)))
+    (original, Sign::of_label(boundary.label(original)))
+}
+
+/// Where several grid points snapped onto one junction, the one that was nearest keeps it and
+/// the others follow the distance rule (two vertices in one place would make flat triangles).
+fn one_point_per_junction(
+    samples: &mut [GridSample],
+    points: &[NewPoint],
+    primitives: &[u32],
+    boundary: &dyn crate::geometry::Boundary,
+    domain: Domain,
+) {
+    let mut at_junction: Vec<([u64; 3], f64, usize)> = samples
+        .iter()
+        .enumerate()
+        .filter(|(i, s)| {
+            // Exactly on a junction: nearer than any positive distance.
+            let near = &primitives[points[*i].primitives.clone()];
+            s.sign.is_zero()
+                && boundary
+                    .junction_within(s.position, f64::MIN_POSITIVE, near)
+                    .is_some()
+        })
+        .map(|(i, s)| {
+            let original = domain.position(points[i].key);
+            (
+                s.position.to_array().map(f64::to_bits),
+                original.distance(s.position),
+                i,
+            )
+        })
+        .collect();
+    at_junction.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    for group in at_junction.chunk_by(|a, b| a.0 == b.0) {
+        for &(_, _, i) in &group[1..] {
+            let point = &points[i];
+            let (position, sign) = adjusted_to_boundary(
+                boundary,
+                domain.position(point.key),
+                point.grid,
+                point.key.on_root_boundary(domain.dim),
+                &primitives[point.primitives.clone()],
+            );
+            samples[i].position = position;
+            samples[i].sign = sign;
+        }
+    }
 }
 
 /// Spawns every grid point, already adjusted, and indexes it by key.
@@ -225,7 +287,7 @@ pub fn adjust_grid_points(world: &mut World) -> Result {
     // A rerun (after refinement) starts the grid afresh.
     world.despawn_all::<With<GridPoint>>();
     let (points, primitives) = collect_grid_points(world);
-    let samples: Vec<GridSample> = points
+    let mut samples: Vec<GridSample> = points
         .par_iter()
         .enumerate()
         .map(|(i, point)| {
@@ -245,6 +307,15 @@ pub fn adjust_grid_points(world: &mut World) -> Result {
             }
         })
         .collect();
+    if boundary.touching().is_some() {
+        one_point_per_junction(
+            &mut samples,
+            &points,
+            &primitives,
+            boundary.as_ref(),
+            domain,
+        );
+    }
     let count = samples.len() as u32;
     let entities: Vec<Entity> = world
         .spawn_batch(samples.iter().zip(&points).map(|(s, p)| {

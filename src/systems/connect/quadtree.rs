@@ -9,7 +9,9 @@
 //! Regions: a triangle takes the side of its grid points. An edge with both ends snapped takes
 //! its cell's side when the cell is not a boundary cell, and otherwise the side of the curve
 //! its triangle's centroid falls on (docs/method.md §2b), so that a minimizer off the curve is only
-//! ever surrounded by triangles of one region.
+//! ever surrounded by triangles of one region. With touching polygons a side is a material
+//! label ([`Sign::label`]): the same rules then separate every pair of materials, and the
+//! labels go out as the mesh's materials for the mesher to name.
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
@@ -18,6 +20,7 @@ use smallvec::SmallVec;
 
 use crate::components::{CellMinimizers, ExtraSides, Position, Sign, VertexId};
 use crate::mesh::{Region, TriMesh};
+use crate::regions::Materials;
 use crate::resources::{CurveInput, MeshOutput, VertexCount};
 
 use crate::geometry::angles::orient2;
@@ -26,13 +29,6 @@ use crate::systems::adjust::GridTable;
 use crate::systems::minimize::CellClass;
 use crate::systems::minimize::quadtree::{QuadCells, on_vertex};
 use crate::systems::quality::quadtree::fast_score_2d;
-
-fn region_of(sign: Sign) -> Region {
-    match sign {
-        Sign::Inside => Region::Interior,
-        _ => Region::Exterior,
-    }
-}
 
 /// What connect needs of a cell's minimizers: (position, vertex) of the primary one and of the
 /// extra one, and the extra sides.
@@ -96,7 +92,7 @@ pub fn connect_quadtree(world: &mut World) -> Result {
     for (id, position) in query.iter(world) {
         vertices[id.0 as usize] = position.0;
     }
-    let triangles: Vec<([u32; 3], Region)> = {
+    let triangles: Vec<([u32; 3], u32)> = {
         let world: &World = world;
         let grid = world.resource::<GridTable>();
         let cells = &world.resource::<QuadCells>().cells;
@@ -127,23 +123,18 @@ pub fn connect_quadtree(world: &mut World) -> Result {
             .zip(&apexes)
             .flat_map_iter(|(cell, apexes_of_cell)| {
                 let &((_, m_id), extra, mask) = apexes_of_cell;
-                let mut out: SmallVec<[([u32; 3], Region); 12]> = SmallVec::new();
+                let mut out: SmallVec<[([u32; 3], u32); 12]> = SmallVec::new();
                 let samples = cell.samples(grid);
                 let n = samples.len();
                 let mask = if extra.is_some() { mask } else { 0 };
                 let edge_region = |k: usize, apex: DVec3| {
                     let (a, b) = (&samples[k], &samples[(k + 1) % n]);
                     match (a.sign, b.sign, cell.class) {
-                        (Sign::OnBoundary, Sign::OnBoundary, CellClass::Uniform(s)) => region_of(s),
+                        (Sign::OnBoundary, Sign::OnBoundary, CellClass::Uniform(s)) => s.label(),
                         (Sign::OnBoundary, Sign::OnBoundary, CellClass::Boundary) => {
-                            let centroid = (a.position + b.position + apex) / 3.0;
-                            if curve.is_inside(centroid.truncate()) {
-                                Region::Interior
-                            } else {
-                                Region::Exterior
-                            }
+                            curve.label(((a.position + b.position + apex) / 3.0).truncate())
                         }
-                        (Sign::OnBoundary, s, _) | (s, _, _) => region_of(s),
+                        (Sign::OnBoundary, s, _) | (s, _, _) => s.label(),
                     }
                 };
                 for k in 0..n {
@@ -169,8 +160,8 @@ pub fn connect_quadtree(world: &mut World) -> Result {
                                 .across(k)
                                 .expect("a sign-change edge has a cell across it");
                             let (_, n_id) = apexes[other].0;
-                            out.push(([a.vertex, n_id, m_id], region_of(a.sign)));
-                            out.push(([b.vertex, m_id, n_id], region_of(b.sign)));
+                            out.push(([a.vertex, n_id, m_id], a.sign.label()));
+                            out.push(([b.vertex, m_id, n_id], b.sign.label()));
                         }
                         continue;
                     }
@@ -203,11 +194,22 @@ pub fn connect_quadtree(world: &mut World) -> Result {
             })
             .collect()
     };
-    let (elements, regions) = triangles.into_par_iter().unzip();
+    let (elements, labels): (Vec<[u32; 3]>, Vec<u32>) = triangles.into_par_iter().unzip();
+    let regions = labels
+        .par_iter()
+        .map(|&l| {
+            if l == 0 {
+                Region::Exterior
+            } else {
+                Region::Interior
+            }
+        })
+        .collect();
     world.insert_resource(MeshOutput(TriMesh {
         vertices,
         elements,
         regions,
+        materials: curve.touching().map(|_| Materials::labels(labels)),
         ..Default::default()
     }));
     Ok(())

@@ -142,7 +142,16 @@ pub(crate) fn one_side_scores(
     let kinds: SmallVec<[EdgeKind; 8]> = (0..n)
         .map(|k| edge_kind(&samples[k], &samples[(k + 1) % n]))
         .collect();
-    [Sign::Inside, Sign::Outside]
+    // The sides present: inside and outside, or the materials of touching polygons.
+    let mut sides: SmallVec<[Sign; 4]> = SmallVec::from_slice(&[Sign::Inside, Sign::Outside]);
+    for kind in &kinds {
+        if let EdgeKind::Side(s @ Sign::Material(_)) = kind
+            && !sides.contains(s)
+        {
+            sides.push(*s);
+        }
+    }
+    sides
         .into_iter()
         .filter_map(|side| {
             let mask = (0..n)
@@ -171,13 +180,14 @@ pub fn choose_extra(
 }
 
 /// [`choose_extra`] where the extra minimizer may also take an edge with both ends on the curve
-/// when `inside` (the curve's inside test) puts its triangle on the side of the run it joins.
+/// when `label` (the curve's material label, [`Sign::label`]) puts its triangle on the side
+/// of the run it joins.
 pub fn choose_extra_with(
     samples: &[GridSample],
     m: DVec3,
     center: DVec3,
     size: f64,
-    inside: Option<&(dyn Fn(DVec3) -> bool + Sync)>,
+    label: Option<&(dyn Fn(DVec3) -> u32 + Sync)>,
     across: &[Option<DVec3>],
 ) -> Option<(DVec3, u32)> {
     let n = samples.len();
@@ -280,9 +290,7 @@ pub fn choose_extra_with(
                     }
                     let on_side = |k: usize| {
                         let (a, b) = (samples[k].position, samples[(k + 1) % n].position);
-                        inside.is_some_and(|inside| {
-                            inside((a + b + extra) / 3.0) == (side == Sign::Inside)
-                        })
+                        label.is_some_and(|label| label((a + b + extra) / 3.0) == side.label())
                     };
                     if !wild.iter().all(|&k| on_side(k)) {
                         continue;
@@ -322,7 +330,7 @@ pub fn extra_minimizers_quadtree(world: &mut World) -> Result {
     QuadCells::refresh(world);
     let domain = *world.resource::<Domain>();
     let curve = world.resource::<crate::resources::CurveInput>().0.clone();
-    let inside = |p: DVec3| curve.is_inside(p.truncate());
+    let label = |p: DVec3| curve.label(p.truncate());
     let outcomes: Vec<Outcome> = {
         let world: &World = world;
         let grid = world.resource::<GridTable>();
@@ -385,7 +393,7 @@ pub fn extra_minimizers_quadtree(world: &mut World) -> Result {
                             .map(|p| p.2)
                     })
                     .collect();
-                match choose_extra_with(&samples, m, center, size, Some(&inside), &across) {
+                match choose_extra_with(&samples, m, center, size, Some(&label), &across) {
                     Some((extra, mask)) => Some(Outcome::Extra(c.entity, primary, extra, mask)),
                     None if !fan_positive => Some(Outcome::Refine(c.key)),
                     None => None,

@@ -40,13 +40,20 @@ use super::{CellClass, spawn_minimizers};
 
 /// Classifies a cell by the signs of its polygon.
 pub fn classify(samples: &[GridSample]) -> CellClass {
-    let inside = samples.iter().any(|s| s.sign == Sign::Inside);
-    let outside = samples.iter().any(|s| s.sign == Sign::Outside);
-    match (inside, outside) {
-        (true, false) => CellClass::Uniform(Sign::Inside),
-        (false, true) => CellClass::Uniform(Sign::Outside),
-        _ => CellClass::Boundary,
+    class_of(samples.iter().map(|s| s.sign))
+}
+
+/// Uniform when every sign off the boundary is the same one, else a boundary cell.
+fn class_of(mut signs: impl Iterator<Item = Sign>) -> CellClass {
+    let mut first = None;
+    for sign in signs.by_ref().filter(|s| !s.is_zero()) {
+        match first {
+            None => first = Some(sign),
+            Some(f) if f != sign => return CellClass::Boundary,
+            _ => {}
+        }
     }
+    first.map_or(CellClass::Boundary, CellClass::Uniform)
 }
 
 /// The cell's polygon with its grid points, counter-clockwise.
@@ -89,7 +96,7 @@ pub fn is_sign_change(a: &GridSample, b: &GridSample) -> bool {
 
 /// How many times the sides change going once around the polygon, snapped points skipped:
 /// 2 for a cell the curve crosses once; more when it crosses twice, which one minimizer cannot
-/// mesh (its boundary vertex would be pinched).
+/// mesh (its boundary vertex would be pinched), or where touching loops meet in the cell.
 pub fn side_changes(samples: &[GridSample]) -> usize {
     let mut signs = samples.iter().map(|s| s.sign).filter(|s| !s.is_zero());
     let Some(first) = signs.next() else { return 0 };
@@ -236,17 +243,7 @@ fn build_cell(
         }
     }
     let sample = |k: usize| &grid.samples[polygon[k] as usize];
-    let mut inside = false;
-    let mut outside = false;
-    for k in 0..len {
-        inside |= sample(k).sign == Sign::Inside;
-        outside |= sample(k).sign == Sign::Outside;
-    }
-    let class = match (inside, outside) {
-        (true, false) => CellClass::Uniform(Sign::Inside),
-        (false, true) => CellClass::Uniform(Sign::Outside),
-        _ => CellClass::Boundary,
-    };
+    let class = class_of((0..len).map(|k| sample(k).sign));
     let mut neighbours = [NONE; 8];
     for k in 0..len {
         let next = (k + 1) % len;
@@ -357,6 +354,24 @@ fn boundary_minimizer(
         }
     }
     (first, Sight::Blind)
+}
+
+/// Where touching loops meet inside the cell (box `lo`-`hi`), if one point there sees the
+/// whole cell: the minimizer of a cell where three materials meet, so that every interface
+/// ends there.
+pub fn junction_minimizer(
+    curve: &Curve,
+    lo: DVec3,
+    hi: DVec3,
+    segments: &[u32],
+    samples: &[GridSample],
+) -> Option<DVec3> {
+    segments
+        .iter()
+        .flat_map(|&s| curve.segments[s as usize])
+        .filter(|&i| curve.is_junction(i))
+        .map(|i| curve.points[i as usize].extend(0.0))
+        .find(|p| p.cmpge(lo).all() && p.cmple(hi).all() && in_kernel(samples, *p))
 }
 
 /// A corner closer than this fraction of the cell's side to a vertex of the cell's polygon is
@@ -686,6 +701,8 @@ struct Choice {
     sight: Sight,
     /// On a sharp corner of the curve: stays unless a triangle inverts.
     corner: bool,
+    /// On a point where touching loops meet (a corner too).
+    junction: bool,
 }
 
 /// Computes every leaf's minimizer and spawns it.
@@ -711,15 +728,28 @@ pub fn minimize_quadtree(world: &mut World) -> Result {
                         m: center,
                         sight: Sight::Strict,
                         corner: false,
+                        junction: false,
                     };
                 }
                 let samples = c.samples(grid);
                 let (lo, hi) = domain.cell_box(c.key);
+                if curve.touching().is_some()
+                    && side_changes(&samples) > 2
+                    && let Some(m) = junction_minimizer(&curve, lo, hi, &c.primitives, &samples)
+                {
+                    return Choice {
+                        m,
+                        sight: Sight::Strict,
+                        corner: true,
+                        junction: true,
+                    };
+                }
                 if let Some(m) = corner_minimizer(&curve, lo, hi, &c.primitives, &samples) {
                     return Choice {
                         m,
                         sight: Sight::Strict,
                         corner: true,
+                        junction: false,
                     };
                 }
                 let (m, sight) = boundary_minimizer(
@@ -740,6 +770,7 @@ pub fn minimize_quadtree(world: &mut World) -> Result {
                     m,
                     sight,
                     corner: false,
+                    junction: false,
                 }
             })
             .collect();
@@ -816,8 +847,10 @@ pub fn minimize_quadtree(world: &mut World) -> Result {
             .par_iter()
             .enumerate()
             .map(|(i, c)| {
-                let crossed_twice =
-                    c.class == CellClass::Boundary && side_changes(&c.samples(grid)) > 2;
+                // Where touching loops meet, every interface ends at the minimizer.
+                let crossed_twice = c.class == CellClass::Boundary
+                    && !(first[i].junction && chosen[i] == first[i].m)
+                    && side_changes(&c.samples(grid)) > 2;
                 let ok = !crossed_twice
                     && match first[i].sight {
                         Sight::Strict => true,

@@ -424,7 +424,7 @@ impl Topology {
         i: usize,
     ) -> Option<(u32, usize, [u32; 3], [u32; 3])> {
         let u = self.adjacent[t as usize][i];
-        if u == NONE || mesh.regions[t as usize] != mesh.regions[u as usize] {
+        if u == NONE || mesh.material_of(t as usize) != mesh.material_of(u as usize) {
             return None;
         }
         self.convex_flip(mesh, t, i)
@@ -462,12 +462,13 @@ impl Topology {
                 let i = tri.iter().position(|&w| w == v).unwrap();
                 // The edge (v, next corner) lies opposite the corner after that.
                 let n = self.adjacent[t as usize][(i + 2) % 3];
-                n != NONE && mesh.regions[n as usize] != mesh.regions[t as usize]
+                n != NONE && mesh.material_of(n as usize) != mesh.material_of(t as usize)
             })
             .count()
     }
 
-    /// Can triangle t, whose corners all lie on the curve (`on_curve`), change to `region`?
+    /// Can triangle t, whose corners all lie on the curve (`on_curve`), change to the
+    /// material `region` ([`TriMesh::material_of`])?
     /// Its region is then ambiguous (the centroid rule of the connect stage decides it, which
     /// means nothing for a sliver lying along the curve). It may when every corner keeps zero
     /// or two region-boundary edges (the boundary stays closed and manifold) and the new
@@ -479,11 +480,11 @@ impl Topology {
         curve: &Curve,
         on_curve: &[bool],
         t: u32,
-        region: Region,
+        region: u32,
         tolerance: f64,
     ) -> bool {
         let tri = mesh.elements[t as usize];
-        let old = mesh.regions[t as usize];
+        let old = mesh.material_of(t as usize);
         if old == region || !tri.iter().all(|&v| on_curve[v as usize]) {
             return false;
         }
@@ -494,7 +495,7 @@ impl Topology {
             if n == NONE {
                 return false;
             }
-            let theirs = mesh.regions[n as usize];
+            let theirs = mesh.material_of(n as usize);
             let (before, after) = (theirs != old, theirs != region);
             if before == after {
                 continue;
@@ -514,9 +515,12 @@ impl Topology {
         if new_far > old_far.max(tolerance) {
             return false;
         }
+        // Where three materials meet (touching polygons), the vertex keeps its interfaces.
+        let junctions = curve.touching().is_some();
         (0..3).all(|k| {
-            let count = self.interface_edges(mesh, tri[k]) as i32 + delta[k];
-            count == 0 || count == 2
+            let before = self.interface_edges(mesh, tri[k]) as i32;
+            let count = before + delta[k];
+            (count == 0 || count == 2) && !(junctions && before > 2 && delta[k] != 0)
         })
     }
 
@@ -594,14 +598,14 @@ pub fn flip_triangles(
             if u == NONE {
                 continue;
             }
-            let recolour = mesh.regions[t as usize] != mesh.regions[u as usize];
+            let recolour = mesh.material_of(t as usize) != mesh.material_of(u as usize);
             if recolour
                 && !topology.region_change_allowed(
                     mesh,
                     curve,
                     on_curve,
                     t,
-                    mesh.regions[u as usize],
+                    mesh.material_of(u as usize),
                     tolerance,
                 )
             {
@@ -623,7 +627,7 @@ pub fn flip_triangles(
         }
         if let Some((i, u, j, sa, sb, recolour)) = best {
             if recolour {
-                mesh.regions[t as usize] = mesh.regions[u as usize];
+                mesh.copy_material(t as usize, u as usize);
             }
             topology.flip(mesh, t, i, u, j);
             scores[t as usize] = sa;
@@ -708,7 +712,11 @@ pub fn smooth_triangles(
             let on_corner = [a, b]
                 .into_iter()
                 .any(|k| curve.is_corner(k) && at_point(k));
-            if on_corner && !release_corners {
+            // Where touching loops meet, all their interfaces end: that vertex never slides.
+            let on_junction = [a, b]
+                .into_iter()
+                .any(|k| curve.is_junction(k) && at_point(k));
+            if on_corner && (!release_corners || on_junction) {
                 continue;
             }
             // Along the segment both ways; from a corner, also into the segment beyond it.
@@ -1119,7 +1127,7 @@ mod tests {
             &curve,
             &on_curve,
             0,
-            Region::Exterior,
+            Region::Exterior.tag(),
             1e-9
         ));
         on_curve[2] = true;
@@ -1128,7 +1136,7 @@ mod tests {
             &curve,
             &on_curve,
             0,
-            Region::Exterior,
+            Region::Exterior.tag(),
             1e-9
         ));
         let mut scores: Vec<f64> = (0..mesh.len()).map(|t| score_of(&mesh, t)).collect();
@@ -1170,7 +1178,7 @@ mod tests {
             &curve,
             &on_curve,
             0,
-            Region::Exterior,
+            Region::Exterior.tag(),
             1e-9
         ));
         // m already on the boundary through an exterior triangle (m, t2, t1) above it: the
@@ -1199,7 +1207,7 @@ mod tests {
             &curve,
             &on_curve,
             0,
-            Region::Exterior,
+            Region::Exterior.tag(),
             1e-9
         ));
     }

@@ -62,8 +62,12 @@ pub fn refine_quadtree(world: &mut World) -> Result {
 }
 
 /// Number of separate pieces of curve among `segments` (sorted or not): runs of consecutive
-/// segments of one loop, counting the wrap-around, summed over loops.
+/// segments of one loop, counting the wrap-around, summed over loops. Where loops touch,
+/// pieces that meet at a point are one (the curves' junction is one piece of the input).
 pub fn curve_pieces(curve: &crate::geometry::curve::Curve, segments: &[u32]) -> usize {
+    if curve.touching().is_some() {
+        return touching_pieces(curve, segments);
+    }
     let mut sorted: SmallVec<[u32; 16]> = segments.iter().copied().collect();
     sorted.sort_unstable();
     let mut pieces = 0;
@@ -85,6 +89,29 @@ pub fn curve_pieces(curve: &crate::geometry::curve::Curve, segments: &[u32]) -> 
         }
         pieces += runs;
         i = j + 1;
+    }
+    pieces
+}
+
+/// Pieces of a curve whose loops touch: segments that share an end point are connected.
+fn touching_pieces(curve: &crate::geometry::curve::Curve, segments: &[u32]) -> usize {
+    let mut ends: SmallVec<[([u64; 2], u32); 32]> = segments
+        .iter()
+        .enumerate()
+        .flat_map(|(i, &s)| {
+            curve.segments[s as usize].map(|p| {
+                let p = curve.points[p as usize];
+                ([p.x.to_bits(), p.y.to_bits()], i as u32)
+            })
+        })
+        .collect();
+    ends.sort_unstable();
+    let mut sets = crate::geometry::surface::DisjointSets::new(segments.len());
+    let mut pieces = segments.len();
+    for pair in ends.windows(2) {
+        if pair[0].0 == pair[1].0 && sets.union(pair[0].1, pair[1].1) {
+            pieces -= 1;
+        }
     }
     pieces
 }
