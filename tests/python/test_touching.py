@@ -52,15 +52,17 @@ def test_meshio_reads_the_groups_of_touching_squares(squares):
             target[int(tag)] = target.get(int(tag), 0) + int(n)
     assert cells == {r["tag"]: r["elements"] for r in report["regions"]}
     assert lines == {g["tag"]: g["count"] for g in report["boundary_facets"]}
-    # The shared edge, and nothing else, is interface_1_2.
+    # The shared edge (x = 10: the only lines with both ends there), and nothing else, is
+    # interface_1_2, and its lines cover it.
+    length = 0.0
     for block, tags in zip(mesh.cells, mesh.cell_data["gmsh:physical"]):
         if block.type != "line":
             continue
         ends = mesh.points[block.data][:, :, :2]
-        on_shared = np.all(np.isclose(ends[:, :, 0], 10), axis=1) & np.all(
-            (ends[:, :, 1] >= -1e-9) & (ends[:, :, 1] <= 10 + 1e-9), axis=1)
+        on_shared = np.all(ends[:, :, 0] == 10, axis=1)
         assert np.array_equal(on_shared, tags == groups["interface_1_2"][0])
-        assert on_shared.sum() >= 2
+        length += np.abs(ends[on_shared, 0, 1] - ends[on_shared, 1, 1]).sum()
+    assert abs(length - 10) < 1e-9
 
 
 def test_gmsh_finds_the_touching_groups(squares):
