@@ -57,15 +57,25 @@ fn edges_on(mesh: &TriMesh, a: DVec2, b: DVec2) -> Vec<([u32; 2], Vec<u32>)> {
     edges
 }
 
+/// Prints the angle range: the construction alone (no quality stage), or before and after it.
 fn angles(name: &str, result: &dcmesh::report::MeshResult<3>) {
     let report = result.report();
-    println!(
-        "{name}: {} triangles, {:.2}-{:.2} deg, quality stage {:?}",
-        result.mesh.len(),
+    let (lo, hi) = (
         report.angle_min_deg.unwrap_or(f64::NAN),
         report.angle_max_deg.unwrap_or(f64::NAN),
-        result.quality
     );
+    match result.quality {
+        None => println!(
+            "{name}: {} triangles, construction only {lo:.2}-{hi:.2} deg",
+            result.mesh.len()
+        ),
+        Some(q) => println!(
+            "{name}: {} triangles, before the quality stage {:.2}-{:.2}, final {lo:.2}-{hi:.2} deg",
+            result.mesh.len(),
+            q.min_before,
+            q.max_before
+        ),
+    }
 }
 
 /// Meshes `input` with and without the quality stage; checks validity, one region per
@@ -119,7 +129,7 @@ fn mesh_touching(
                     .sum();
                 assert!(
                     (length - a.distance(b)).abs() < 1e-9,
-                    "{name}: the shared edge is covered"
+                    "{name}: the shared edge {a} {b} is covered: {length}"
                 );
                 for (edge, tags) in &edges {
                     let mut tags = tags.clone();
@@ -300,4 +310,57 @@ fn cli_meshes_touching_squares_without_repair_and_writes_their_groups() {
             "2 3 \"region_2\"",
         ]
     );
+}
+
+/// A disc cut into `n` sectors turned by `turn` radians, `per_arc` chords on each arc.
+fn sectors(n: usize, per_arc: usize, turn: f64) -> Vec<Contour> {
+    (0..n)
+        .map(|k| {
+            let mut ring = vec![DVec2::ZERO];
+            for i in 0..=per_arc {
+                let t = turn
+                    + std::f64::consts::TAU * (k as f64 + i as f64 / per_arc as f64) / n as f64;
+                ring.push(DVec2::new(t.cos(), t.sin()));
+            }
+            Contour::polygon(&ring)
+        })
+        .collect()
+}
+
+#[test]
+fn a_disc_in_three_sectors_meets_at_its_centre() {
+    // Turned so that no radius runs along a grid line.
+    let turn = 0.3;
+    let input = sectors(3, 60, turn);
+    let area = 0.5 * 60.0 * (std::f64::consts::TAU / 180.0).sin();
+    let perimeter = 2.0 + 120.0 * (std::f64::consts::TAU / 360.0).sin();
+    let end = |k: f64| {
+        let t = turn + std::f64::consts::TAU * k / 3.0;
+        DVec2::new(t.cos(), t.sin())
+    };
+    let results = mesh_touching(
+        "three sectors",
+        &input,
+        &[
+            ("region_1", area, perimeter),
+            ("region_2", area, perimeter),
+            ("region_3", area, perimeter),
+        ],
+        true,
+        &[
+            (DVec2::ZERO, end(1.0), [1, 3]),
+            (DVec2::ZERO, end(2.0), [3, 4]),
+            (DVec2::ZERO, end(0.0), [1, 4]),
+        ],
+    );
+    for result in &results {
+        assert!(
+            result
+                .mesh
+                .vertices
+                .iter()
+                .any(|v| v.truncate() == DVec2::ZERO),
+            "the three sectors meet at a vertex"
+        );
+    }
 }

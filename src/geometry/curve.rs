@@ -219,7 +219,7 @@ impl Curve {
         }
         let mut grid = SegmentGrid::new(&all, &segments, min, max, |_| true);
         let bands = ScanBands::new(&all, &segments, min, max);
-        let touching = match grid.find_intersection(&all, &segments, &segment_loop) {
+        let touching = match grid.find_intersection(&all, &segments, &segment_loop, eps) {
             Some(Contact::Cross(at)) => {
                 return Err(format!(
                     "the outline intersects itself near ({:.6}, {:.6})",
@@ -227,6 +227,8 @@ impl Curve {
                 ));
             }
             Some(Contact::Touch) if !noded => {
+                weld(&mut all, &segment_loop, &grid, eps);
+                let grid = SegmentGrid::new(&all, &segments, min, max, |_| true);
                 let loops = node(&all, &loop_starts, &segment_loop, &grid);
                 return Curve::build(loops, sampling, true);
             }
@@ -699,6 +701,7 @@ impl SegmentGrid {
         points: &[DVec2],
         segments: &[[u32; 2]],
         segment_loop: &[u32],
+        weld: f64,
     ) -> Option<Contact> {
         use rayon::prelude::*;
         use std::sync::atomic::{AtomicBool, Ordering};
@@ -732,10 +735,19 @@ impl SegmentGrid {
                         }
                         continue;
                     }
+                    let other_loop = segment_loop[s as usize] != segment_loop[t as usize];
                     if !segments_intersect(pa, pb, pc, pd) {
+                        // Ends of different loops a rounding error apart touch too (welded).
+                        if other_loop
+                            && [(pa, pc), (pa, pd), (pb, pc), (pb, pd)]
+                                .iter()
+                                .any(|(p, q)| p.distance(*q) <= weld)
+                        {
+                            touch.store(true, Ordering::Relaxed);
+                        }
                         continue;
                     }
-                    if segment_loop[s as usize] == segment_loop[t as usize] {
+                    if !other_loop {
                         return Some((pa + pb) * 0.5);
                     }
                     if let Some(at) = proper_crossing(pa, pb, pc, pd) {
@@ -792,6 +804,25 @@ fn proper_crossing(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> Option<DVec2> {
         let t = o3 / (o3 - o4);
         a + (b - a) * t
     })
+}
+
+/// Moves every point onto the first point of another loop within `eps` of it (a rounding
+/// error apart: the same vertex written twice), so that touching loops share it exactly.
+fn weld(points: &mut [DVec2], segment_loop: &[u32], grid: &SegmentGrid, eps: f64) {
+    for cell in &grid.cells {
+        for &s in cell {
+            for &t in cell {
+                let (p, q) = (points[s as usize], points[t as usize]);
+                if t < s
+                    && segment_loop[t as usize] != segment_loop[s as usize]
+                    && p != q
+                    && p.distance(q) <= eps
+                {
+                    points[s as usize] = q;
+                }
+            }
+        }
+    }
 }
 
 /// The loops again, with every point of another loop that lies inside one of their segments

@@ -166,7 +166,7 @@ impl Boundary for curve::Curve {
             .filter(|&i| self.is_junction(i))
             .map(|i| self.points[i as usize].extend(0.0))
             .map(|j| (j.distance(p), j))
-            .filter(|&(d, _)| d < radius)
+            .filter(|&(d, _)| d <= radius)
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map(|(_, j)| j)
     }

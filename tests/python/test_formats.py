@@ -133,6 +133,19 @@ def test_boundary_surface_outputs(tmp_path, sphere, ext):
     assert triangles == 2 * facets["interface"] + facets["box"]
 
 
+def physical_groups(gmsh):
+    """The open model's physical groups, name -> (dimension, tag), and their element counts."""
+    groups = {gmsh.model.getPhysicalName(d, t): (d, t) for d, t in gmsh.model.getPhysicalGroups()}
+    counts = {}
+    for name, (d, t) in groups.items():
+        n = 0
+        for entity in gmsh.model.getEntitiesForPhysicalGroup(d, t):
+            _, tags, _ = gmsh.model.mesh.getElements(d, entity)
+            n += sum(len(x) for x in tags)
+        counts[name] = n
+    return groups, counts
+
+
 @pytest.mark.parametrize("binary", [False, True])
 def test_gmsh_opens_msh(tmp_path, sphere, binary):
     gmsh = pytest.importorskip("gmsh")
@@ -142,17 +155,9 @@ def test_gmsh_opens_msh(tmp_path, sphere, binary):
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.open(str(path))
-        groups = {gmsh.model.getPhysicalName(d, t): (d, t)
-                  for d, t in gmsh.model.getPhysicalGroups()}
+        groups, counts = physical_groups(gmsh)
         assert groups == {"interior": (3, 1), "exterior": (3, 2), "interface": (2, 1),
                           "box": (2, 2)}
-        counts = {}
-        for name, (d, t) in groups.items():
-            n = 0
-            for entity in gmsh.model.getEntitiesForPhysicalGroup(d, t):
-                _, tags, _ = gmsh.model.mesh.getElements(d, entity)
-                n += sum(len(x) for x in tags)
-            counts[name] = n
         cells, facets = expected(report)
         assert counts["interior"] == cells[1] and counts["exterior"] == cells[2]
         assert counts["interface"] == facets[1] and counts["box"] == facets[2]

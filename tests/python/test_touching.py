@@ -11,6 +11,7 @@ from pathlib import Path
 import meshio
 import numpy as np
 import pytest
+from test_formats import physical_groups
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("DCMESH_BIN", ROOT / "target" / "release" / "dcmesh"))
@@ -72,17 +73,9 @@ def test_gmsh_finds_the_touching_groups(squares):
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.open(str(path))
-        groups = {gmsh.model.getPhysicalName(d, t): (d, t)
-                  for d, t in gmsh.model.getPhysicalGroups()}
+        groups, counts = physical_groups(gmsh)
         assert set(groups) == {"region_1", "region_2", "exterior", "interface_1",
                                "interface_2", "interface_1_2", "box"}
-        counts = {}
-        for name, (d, t) in groups.items():
-            n = 0
-            for entity in gmsh.model.getEntitiesForPhysicalGroup(d, t):
-                _, tags, _ = gmsh.model.mesh.getElements(d, entity)
-                n += sum(len(x) for x in tags)
-            counts[name] = n
         expected = {r["name"]: r["elements"] for r in report["regions"]}
         expected.update({g["name"]: g["count"] for g in report["boundary_facets"]})
         assert counts == expected

@@ -196,10 +196,33 @@ impl QuadCells {
                 }
                 slot_of[at] = i as u32;
             }
+            // Where touching loops meet inside a cell, its minimizer goes there, whatever the
+            // signs of its corners (snapped points can hide the materials around the junction).
+            let curve = world.resource::<CurveInput>().0.clone();
+            let domain = *world.resource::<Domain>();
+            let junction_in = |key: CellKey, piece: &BoundaryPiece| {
+                curve.touching().is_some() && {
+                    let (lo, hi) = domain.cell_box(key);
+                    piece
+                        .primitives
+                        .iter()
+                        .flat_map(|&s| curve.segments[s as usize])
+                        .filter(|&i| curve.is_junction(i))
+                        .any(|i| {
+                            let p = curve.points[i as usize].extend(0.0);
+                            p.cmpge(lo).all() && p.cmple(hi).all()
+                        })
+                }
+            };
             leaves
                 .par_iter()
                 .map(|&(entity, cell, piece)| {
-                    build_cell(grid, index, &slot_of, entity, cell.key, piece)
+                    let mut built = build_cell(grid, index, &slot_of, entity, cell.key, piece);
+                    if built.class != CellClass::Boundary && junction_in(cell.key, piece) {
+                        built.class = CellClass::Boundary;
+                        built.primitives = piece.primitives.clone();
+                    }
+                    built
                 })
                 .collect()
         };
@@ -361,8 +384,7 @@ fn boundary_minimizer(
 /// ends there.
 pub fn junction_minimizer(
     curve: &Curve,
-    lo: DVec3,
-    hi: DVec3,
+    (lo, hi): (DVec3, DVec3),
     segments: &[u32],
     samples: &[GridSample],
 ) -> Option<DVec3> {
@@ -734,8 +756,7 @@ pub fn minimize_quadtree(world: &mut World) -> Result {
                 let samples = c.samples(grid);
                 let (lo, hi) = domain.cell_box(c.key);
                 if curve.touching().is_some()
-                    && side_changes(&samples) > 2
-                    && let Some(m) = junction_minimizer(&curve, lo, hi, &c.primitives, &samples)
+                    && let Some(m) = junction_minimizer(&curve, (lo, hi), &c.primitives, &samples)
                 {
                     return Choice {
                         m,
