@@ -137,31 +137,32 @@ fn collect_grid_points(world: &mut World) -> (Vec<NewPoint>, Vec<u32>) {
             }
         });
     corners.par_sort_unstable_by_key(|c| c.0);
-    // (corner, primitive) of the boundary cells only. In 2D also the midpoints of their
-    // sides: a finer neighbour's corner there (a hanging node) must see the curve through the
-    // coarse cell, or it stays unmoved next to the curve (measured: 0.04 cells from a line,
-    // a 4.6° triangle).
+    // (corner, primitive) of the boundary cells only, and the other points of their half grid
+    // on their boundary (side midpoints in 2D; edge midpoints and face centres in 3D): a
+    // finer neighbour's corner there (a hanging node) must see the surface through the coarse
+    // cell, or it stays unmoved next to it (measured in 2D: 0.04 cells from a line, a 4.6°
+    // triangle).
     let mut touching: Vec<(GridKey, u32)> = cells
         .par_iter()
         .filter(|(_, piece)| !piece.primitives.is_empty())
         .flat_map_iter(|(cell, piece)| {
-            let [x, y, _] = cell.key.origin;
             let h = cell.key.size() / 2;
-            let mids = (domain.dim == 2 && h > 0)
-                .then(|| {
-                    [
-                        (x + h, y),
-                        (x + 2 * h, y + h),
-                        (x + h, y + 2 * h),
-                        (x, y + h),
-                    ]
-                })
+            let origin = cell.key.origin;
+            let dim = domain.dim;
+            let halves = (h > 0)
+                .then(|| 0..3u32.pow(dim as u32))
                 .into_iter()
                 .flatten()
-                .map(|(a, b)| GridKey::new([a, b, 0]));
+                .filter_map(move |i| {
+                    let steps = [i % 3, i / 3 % 3, i / 9];
+                    let middle = steps.iter().take(dim).filter(|&&s| s == 1).count();
+                    // Neither a corner (no middle step) nor the cell's centre (all middle).
+                    (middle > 0 && middle < dim)
+                        .then(|| GridKey::new([0, 1, 2].map(|a| origin[a] + h * steps[a])))
+                });
             cell.key
-                .corners(domain.dim)
-                .chain(mids)
+                .corners(dim)
+                .chain(halves)
                 .flat_map(move |k| piece.primitives.iter().map(move |&p| (k, p)))
         })
         .collect();

@@ -143,6 +143,73 @@ fn worst_score(tets: impl Iterator<Item = [Vtx; 4]>) -> f64 {
     .fold(f64::INFINITY, f64::min)
 }
 
+/// What connect makes over a face whose segments all have one region: the bipyramid's tets
+/// (p, q, apex, other), one per segment; or, when one of them lies outside the range, the face
+/// split at the best of three points if that is better (DESIGN.md §2; docs/guarantee-3d.md):
+/// the line between the two apexes may miss the face (an apex far off its centre on the
+/// surface: inverted tets), and around a finest edge inside a coarser face three cells give
+/// 135° (the split makes five tets there). Returns the tets, not yet oriented, and the split
+/// point, numbered `id` in the tets. The extra-minimizer stage scores its baseline with this.
+pub(crate) fn one_region_face(
+    polygon: &[Vtx],
+    axis: usize,
+    apex: Vtx,
+    other: Vtx,
+    id: u32,
+) -> (SmallVec<[[Vtx; 4]; 16]>, Option<DVec3>) {
+    let n = polygon.len();
+    let segment = |k: usize| (polygon[k], polygon[(k + 1) % n]);
+    let whole = |k: usize| {
+        let (p, q) = segment(k);
+        [p, q, apex, other]
+    };
+    let before = worst_score((0..n).map(whole));
+    if before < 0.0 {
+        let centroid = polygon.iter().map(|s| s.at).sum::<DVec3>() / n as f64;
+        let reference = polygon.iter().map(|s| s.reference).sum::<DVec3>() / n as f64;
+        // Candidates: the centroid of the adjusted face, its unadjusted centre, and where the
+        // line between the apexes crosses the face's plane, kept within the face (a centroid
+        // among snapped points can lie on the surface with both apexes, making flat tets).
+        let lo = polygon
+            .iter()
+            .map(|s| s.reference)
+            .fold(DVec3::INFINITY, DVec3::min);
+        let hi = polygon
+            .iter()
+            .map(|s| s.reference)
+            .fold(DVec3::NEG_INFINITY, DVec3::max);
+        let (from, to) = (apex.at[axis], other.at[axis]);
+        let plane = reference[axis];
+        let crossing = if (from - plane) * (to - plane) < 0.0 {
+            let t = (plane - from) / (to - from);
+            let margin = (hi - lo) * 0.15;
+            let mut x = (apex.at + (other.at - apex.at) * t).clamp(lo + margin, hi - margin);
+            x[axis] = plane;
+            x
+        } else {
+            reference
+        };
+        let split = |at: DVec3| {
+            let f = Vtx { id, at, reference };
+            (0..n).flat_map(move |k| {
+                let (p, q) = segment(k);
+                [[p, q, f, apex], [p, q, f, other]]
+            })
+        };
+        let mut best: Option<(f64, DVec3)> = None;
+        for at in [centroid, reference, crossing] {
+            let score = worst_score(split(at));
+            if score > best.map_or(before, |b| b.0) {
+                best = Some((score, at));
+            }
+        }
+        if let Some((_, at)) = best {
+            return (split(at).collect(), Some(at));
+        }
+    }
+    ((0..n).map(whole).collect(), None)
+}
+
 /// Appends the tet with its vertices ordered so that the reference tet is positive.
 fn push_tet(out: &mut Vec<([u32; 4], Region)>, v: [Vtx; 4], region: Region) {
     out.push((oriented(v).map(|x| x.id), region));
@@ -345,81 +412,17 @@ pub fn connect_octree(world: &mut World) -> Result {
                         let (p, q) = segment(k);
                         [p, q, apex, other]
                     };
-                    // A face of one region whose bipyramid has a tet outside the range is split
-                    // at its centroid when that is better (DESIGN.md §2; docs/guarantee-3d.md):
-                    // the line between the two apexes may miss the face (an apex far off its
-                    // centre on the surface: inverted tets), and around a finest edge inside a
-                    // coarser face three cells give 135° (the split makes five tets there).
                     if let Some(region) = regions[0]
                         && regions.iter().all(|&r| r == Some(region))
                     {
-                        let before = worst_score((0..n).map(whole));
-                        if before < 0.0 {
-                            let centroid =
-                                polygon.iter().map(|s| s.position).sum::<DVec3>() / n as f64;
-                            let reference = polygon
-                                .iter()
-                                .map(|s| domain.position(s.key))
-                                .sum::<DVec3>()
-                                / n as f64;
-                            // Candidates: the centroid of the adjusted face, its unadjusted
-                            // centre, and where the line between the apexes crosses the face's
-                            // plane, kept within the face (a centroid among snapped points can
-                            // lie on the surface with both apexes, making flat tets).
-                            let (lo, hi) = (
-                                polygon
-                                    .iter()
-                                    .map(|s| domain.position(s.key))
-                                    .fold(DVec3::INFINITY, DVec3::min),
-                                polygon
-                                    .iter()
-                                    .map(|s| domain.position(s.key))
-                                    .fold(DVec3::NEG_INFINITY, DVec3::max),
-                            );
-                            let (from, to) = (apex.at[side.axis], other.at[side.axis]);
-                            let plane = reference[side.axis];
-                            let crossing = if (from - plane) * (to - plane) < 0.0 {
-                                let t = (plane - from) / (to - from);
-                                let x = apex.at + (other.at - apex.at) * t;
-                                let margin = (hi - lo) * 0.15;
-                                {
-                                    let mut x = x.clamp(lo + margin, hi - margin);
-                                    x[side.axis] = plane;
-                                    x
-                                }
-                            } else {
-                                reference
-                            };
-                            let mut best: Option<(f64, DVec3)> = None;
-                            for at in [centroid, reference, crossing] {
-                                let f = Vtx {
-                                    id: NEW | out.new_vertices.len() as u32,
-                                    at,
-                                    reference,
-                                };
-                                let score = worst_score((0..n).flat_map(|k| {
-                                    let (p, q) = segment(k);
-                                    [[p, q, f, apex], [p, q, f, other]]
-                                }));
-                                if score > best.map_or(before, |b| b.0) {
-                                    best = Some((score, at));
-                                }
-                            }
-                            if let Some((_, at)) = best {
-                                let f = Vtx {
-                                    id: NEW | out.new_vertices.len() as u32,
-                                    at,
-                                    reference,
-                                };
-                                out.new_vertices.push(at);
-                                for k in 0..n {
-                                    let (p, q) = segment(k);
-                                    push_tet(&mut out.tets, [p, q, f, apex], region);
-                                    push_tet(&mut out.tets, [p, q, f, other], region);
-                                }
-                                continue;
-                            }
+                        let corners: SmallVec<[Vtx; 8]> = polygon.iter().map(vtx).collect();
+                        let id = NEW | out.new_vertices.len() as u32;
+                        let (tets, split) = one_region_face(&corners, side.axis, apex, other, id);
+                        out.new_vertices.extend(split);
+                        for t in tets {
+                            push_tet(&mut out.tets, t, region);
                         }
+                        continue;
                     }
                     for (k, region) in regions.iter().enumerate() {
                         if let Some(region) = region {

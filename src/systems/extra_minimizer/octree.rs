@@ -29,7 +29,9 @@ use crate::systems::extra_minimizer::{
 use crate::systems::{GridSample, GridView};
 
 use crate::geometry::angles::{dihedral_extremes, range_score};
-use crate::systems::connect::octree::{Vtx, filler, ghost_point, oriented, sample_vtx};
+use crate::systems::connect::octree::{
+    Vtx, filler, ghost_point, one_region_face, oriented, sample_vtx,
+};
 use crate::systems::octree::{Side, across_face, face_centre, face_polygon, side_across_segment};
 
 /// A tet that the choice changes, oriented on the reference grid, with the slot of the
@@ -63,13 +65,18 @@ impl Changing {
     }
 }
 
+/// The smallest and largest dihedral angle of each of some tets (`None`: inverted).
+type Extremes = SmallVec<[Option<(f64, f64)>; 16]>;
+
 /// A side of a lopsided cell that m' may take.
 #[derive(Debug)]
 struct Switchable {
     side: Side,
     sign: Sign,
-    /// Its cone tets, with m in the moving slot.
-    cones: SmallVec<[Changing; 16]>,
+    /// The polygons coned to the cell's apex over this side, each with its fixed other apex.
+    faces: SmallVec<[(SmallVec<[Vtx; 8]>, Vtx); 4]>,
+    /// What connect makes over it with m: the baseline that m' must beat.
+    with_m: Extremes,
     /// Its boundary segments: the filler each would make, and the other side at the segment.
     fillers: SmallVec<[(Changing, Side); 8]>,
 }
@@ -167,15 +174,11 @@ fn switchable(
             }
         }
     }
-    let cones = polygons
+    let faces: SmallVec<[(SmallVec<[Vtx; 8]>, Vtx); 4]> = polygons
         .iter()
-        .flat_map(|(polygon, other)| {
-            (0..polygon.len()).map(move |k| {
-                let (p, q) = (&polygon[k], &polygon[(k + 1) % polygon.len()]);
-                Changing::new([vtx(p), vtx(q), me, *other], 2)
-            })
-        })
+        .map(|(polygon, other)| (polygon.iter().map(vtx).collect(), *other))
         .collect();
+    let with_m = connect_extremes(&faces, side, me);
     let fillers = (0..ring.len())
         .map(|k| {
             let (p, q) = (&ring[k], &ring[(k + 1) % ring.len()]);
@@ -189,9 +192,24 @@ fn switchable(
     Some(Switchable {
         side,
         sign,
-        cones,
+        faces,
+        with_m,
         fillers,
     })
+}
+
+/// The extremes of the tets connect makes over `faces` of `side` with the cell's apex at
+/// `apex` (bipyramids, or face splits where those are outside the range: the same rule,
+/// [`one_region_face`]); `None` for an inverted tet.
+fn connect_extremes(faces: &[(SmallVec<[Vtx; 8]>, Vtx)], side: Side, apex: Vtx) -> Extremes {
+    faces
+        .iter()
+        .flat_map(|(polygon, other)| one_region_face(polygon, side.axis, apex, *other, 0).0)
+        .map(|t| {
+            let v = oriented(t);
+            dihedral_extremes(v[0].at, v[1].at, v[2].at, v[3].at)
+        })
+        .collect()
 }
 
 /// Candidate positions of m': the centre and two spheres of 14 points (axes and diagonals)
@@ -217,20 +235,23 @@ fn candidates(center: DVec3, size: f64) -> SmallVec<[DVec3; 29]> {
     out
 }
 
-/// The tets that m' changes when it takes the sides in `mask`: their cones, and the fillers
-/// towards the sides that stay with m.
-fn moving_tets<'a>(
-    sides: impl Iterator<Item = &'a Switchable>,
+/// The extremes of the tets that m' at `extra` changes when it takes the sides in `mask`:
+/// what connect makes over those sides from m', and the fillers towards the sides that stay
+/// with m. `None` for an inverted tet.
+fn moving_extremes(
+    sides: &[Switchable],
     mask: u32,
-) -> SmallVec<[Changing; 32]> {
+    extra: Vtx,
+) -> SmallVec<[Option<(f64, f64)>; 32]> {
     sides
+        .iter()
         .filter(|s| mask >> s.side.index() & 1 == 1)
         .flat_map(|s| {
-            s.cones.iter().copied().chain(
+            connect_extremes(&s.faces, s.side, extra).into_iter().chain(
                 s.fillers
                     .iter()
                     .filter(|(_, other)| mask >> other.index() & 1 == 0)
-                    .map(|&(f, _)| f),
+                    .map(move |(f, _)| f.extremes(extra.at)),
             )
         })
         .collect()
@@ -238,12 +259,8 @@ fn moving_tets<'a>(
 
 /// The best (m', side mask) for a lopsided cell given its switchable sides, if it beats m.
 fn choose(sides: &[Switchable], center: DVec3, size: f64) -> Option<(DVec3, u32)> {
-    // Each side's cone tets as they stand (with m): extremes, and scores.
-    type SideExtremes = SmallVec<[Option<(f64, f64)>; 16]>;
-    let extremes: SmallVec<[SideExtremes; 6]> = sides
-        .iter()
-        .map(|s| s.cones.iter().map(|t| t.extremes(t.at[t.slot])).collect())
-        .collect();
+    // Each side's tets as connect makes them with m: extremes, and scores.
+    let extremes: SmallVec<[Extremes; 6]> = sides.iter().map(|s| s.with_m.clone()).collect();
     let score = |e: &Option<(f64, f64)>| e.map_or(-180.0, |(lo, hi)| range_score(lo, hi));
     let sorted = |mut v: SmallVec<[f64; 64]>| {
         v.sort_unstable_by(f64::total_cmp);
@@ -288,7 +305,7 @@ fn choose(sides: &[Switchable], center: DVec3, size: f64) -> Option<(DVec3, u32)
             .filter(|&i| !taken(i))
             .flat_map(|i| extremes[i].iter().map(score))
             .collect();
-        let moving = moving_tets(sides.iter(), mask);
+
         let fixed_worst = fixed.iter().copied().fold(f64::INFINITY, f64::min);
         for &extra in &positions {
             let reference = best.as_ref().map_or(&baseline, |b| &b.0);
@@ -298,8 +315,13 @@ fn choose(sides: &[Switchable], center: DVec3, size: f64) -> Option<(DVec3, u32)
             }
             let mut scores = fixed.clone();
             let mut passes = true;
-            for t in &moving {
-                let Some((lo, hi)) = t.extremes(extra) else {
+            let apex = Vtx {
+                id: 0,
+                at: extra,
+                reference: center,
+            };
+            for e in moving_extremes(sides, mask, apex) {
+                let Some((lo, hi)) = e else {
                     passes = false;
                     break;
                 };
@@ -379,7 +401,7 @@ pub fn extra_minimizers_octree(world: &mut World) -> Result {
 mod tests {
     use super::*;
     use crate::components::GridKey;
-    use crate::geometry::angles::{dihedral_score, orient3};
+    use crate::geometry::angles::orient3;
 
     fn signed_volume(v: [DVec3; 4]) -> f64 {
         (v[1] - v[0]).dot((v[2] - v[0]).cross(v[3] - v[0])) / 6.0
@@ -432,12 +454,13 @@ mod tests {
             reference: above,
         };
         let n = ring.len();
+        let faces: SmallVec<[(SmallVec<[Vtx; 8]>, Vtx); 4]> =
+            SmallVec::from_vec(vec![(ring.iter().map(|r| r.1).collect(), other)]);
         Switchable {
             side,
             sign: Sign::Inside,
-            cones: (0..n)
-                .map(|k| Changing::new([ring[k].1, ring[(k + 1) % n].1, me, other], 2))
-                .collect(),
+            with_m: connect_extremes(&faces, side, me),
+            faces,
             fillers: (0..n)
                 .map(|k| {
                     let (p, q) = (ring[k], ring[(k + 1) % n]);
@@ -461,10 +484,21 @@ mod tests {
             v[t.slot] = apex;
             v
         };
+        // The bipyramid tets of the side, apex in the moving slot.
+        let (ring, other) = &side.faces[0];
+        let cones: Vec<Changing> = (0..ring.len())
+            .map(|k| {
+                let me = Vtx {
+                    id: 0,
+                    at: m,
+                    reference: DVec3::splat(0.5),
+                };
+                Changing::new([ring[k], ring[(k + 1) % ring.len()], me, *other], 2)
+            })
+            .collect();
         for extra in candidates(DVec3::splat(0.5), 1.0) {
-            let before: f64 = side.cones.iter().map(|t| signed_volume(t.at)).sum();
-            let after: f64 = side
-                .cones
+            let before: f64 = cones.iter().map(|t| signed_volume(t.at)).sum();
+            let after: f64 = cones
                 .iter()
                 .map(|t| signed_volume(at(t, extra)))
                 .chain(
@@ -493,38 +527,54 @@ mod tests {
         assert!(points.iter().all(|p| (*p - centre).length() < 0.5 * 0.25));
     }
 
-    /// With m in a corner of the cell (the surface cuts that corner off), the cones over the
-    /// three far sides are slivers; m' takes all three, and every tet it changes is positive
-    /// and better than the worst before.
+    /// With m in a corner of the cell (the surface cuts that corner off), the bipyramids over
+    /// the three far sides are slivers. Connect splits those faces, and the stage scores m
+    /// with the split (what connect makes), so it keeps m unless m' beats the split.
     #[test]
-    fn lopsided_cell_hands_its_far_sides_to_the_extra_minimizer() {
+    fn lopsided_cell_is_scored_with_the_face_split() {
         let m = DVec3::splat(0.05);
         let sides: Vec<Switchable> = Side::ALL
             .into_iter()
             .filter(|s| s.positive)
             .map(|s| cube_side(s, m))
             .collect();
-        let changed = |extra: DVec3, mask: u32| {
-            moving_tets(sides.iter(), mask)
-                .iter()
-                .map(|t| {
-                    let mut v = t.at;
-                    v[t.slot] = extra;
-                    dihedral_score(v[0], v[1], v[2], v[3])
-                })
-                .fold(f64::INFINITY, f64::min)
+        let score = |e: &Option<(f64, f64)>| e.map_or(-180.0, |(lo, hi)| range_score(lo, hi));
+        let me = Vtx {
+            id: 0,
+            at: m,
+            reference: DVec3::splat(0.5),
         };
-        let worst_before = changed(m, 0b101010);
-        assert!(worst_before < 0.0, "{worst_before}");
-        let (extra, mask) = choose(&sides, DVec3::splat(0.5), 1.0).expect("an extra minimizer");
-        assert_eq!(mask, 0b101010, "the three far sides");
-        assert!((extra - DVec3::splat(0.5)).length() < 0.25);
-        let worst_after = changed(extra, mask);
+        let bipyramids = sides
+            .iter()
+            .flat_map(|s| {
+                let (ring, other) = &s.faces[0];
+                (0..ring.len()).map(move |k| {
+                    let v = oriented([ring[k], ring[(k + 1) % ring.len()], me, *other]);
+                    score(&dihedral_extremes(v[0].at, v[1].at, v[2].at, v[3].at))
+                })
+            })
+            .fold(f64::INFINITY, f64::min);
+        let split = sides
+            .iter()
+            .flat_map(|s| s.with_m.iter().map(score))
+            .fold(f64::INFINITY, f64::min);
+        assert!(bipyramids < 0.0, "{bipyramids}");
         assert!(
-            worst_after > worst_before,
-            "{worst_after} vs {worst_before}"
+            split > bipyramids && split > -180.0,
+            "{split} vs {bipyramids}"
         );
-        assert!(worst_after > -180.0);
+        if let Some((extra, mask)) = choose(&sides, DVec3::splat(0.5), 1.0) {
+            let apex = Vtx {
+                id: 0,
+                at: extra,
+                reference: DVec3::splat(0.5),
+            };
+            let after = moving_extremes(&sides, mask, apex)
+                .iter()
+                .map(score)
+                .fold(f64::INFINITY, f64::min);
+            assert!(after > split, "{after} vs {split}");
+        }
     }
 
     /// A cell whose cones are all inside the range keeps its single minimizer.
