@@ -80,8 +80,8 @@ fn planar_cuts_keep_faces_matched_and_rules_bounded() {
             worst.inverted
         );
     }
-    // The sign-change pyramids and tets, the paper's own rule (Fig. 12c-e), and the cones from
-    // extra minimizers: the table's figures.
+    // The sign-change pyramids and tets, the paper's own rule (Fig. 12c-e), the cones from
+    // extra minimizers and their fillers: the table's figures.
     let bound = |rule: Rule, lo: f64, hi: f64| {
         if let Some(w) = t.rules.get(&rule) {
             assert!(
@@ -95,6 +95,8 @@ fn planar_cuts_keep_faces_matched_and_rules_bounded() {
             );
         }
     };
+    bound(Rule::ExtraCone, EXTRA_CONE.0, EXTRA_CONE.1);
+    bound(Rule::Filler, FILLER.0, FILLER.1);
     bound(Rule::SignChangePyramid, SIGN_CHANGE.0, SIGN_CHANGE.1);
     bound(Rule::SignChangeTet, SIGN_CHANGE.0, SIGN_CHANGE.1);
     bound(Rule::Ring4, 45.0 - 1e-6, 90.0 + 1e-6);
@@ -102,3 +104,8 @@ fn planar_cuts_keep_faces_matched_and_rules_bounded() {
 
 /// The sign-change bound of docs/guarantee-3d.md.
 const SIGN_CHANGE: (f64, f64) = (13.46 - 0.01, 156.14 + 0.01);
+
+/// The extra-minimizer bounds of docs/guarantee-3d.md (cones, fillers), since the stage scores
+/// m with connect's face split (fillers before: 1.94°-172.81°).
+const EXTRA_CONE: (f64, f64) = (32.91 - 0.01, 128.42 + 0.01);
+const FILLER: (f64, f64) = (9.96 - 0.01, 139.88 + 0.01);

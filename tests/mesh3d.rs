@@ -636,23 +636,37 @@ fn measure_all() {
     }
 }
 
+/// Level 5, both regions, with or without extra minimizers: the mesh is checked valid (tiling
+/// measured), and the count inserted and the construction's tets outside [12.04°, 129.25°]
+/// (before the quality stage) come back.
+fn construction_outside(shape: Shape, extra: bool) -> (usize, usize) {
+    let options = Options {
+        extra_minimizers: extra,
+        ..options(5, Region3::Both)
+    };
+    let result = dcmesh::tet::mesh_surface(shape.surface(), &options).unwrap();
+    let check = result.check();
+    check.assert_valid();
+    assert!(
+        check.tiling_error.is_some(),
+        "{}: tiling not measured",
+        shape.name()
+    );
+    let q = result.quality.expect("quality stage ran");
+    (
+        result.extra_minimizers,
+        q.interior_before.outside + q.exterior_before.outside,
+    )
+}
+
 /// The extra-minimizer stage scores m with what connect makes (the face split included), so it
 /// never adds construction tets outside [12.04°, 129.25°] on smooth shapes (before it did:
 /// the sphere at level 5 had 384 with extra minimizers, 192 without).
 #[test]
 fn extra_minimizers_never_add_construction_slivers() {
     for shape in [Shape::Sphere, Shape::Torus, Shape::Ellipsoid] {
-        let outside_before = |extra: bool| {
-            let options = Options {
-                extra_minimizers: extra,
-                ..options(5, Region3::Both)
-            };
-            let result = dcmesh::tet::mesh_surface(shape.surface(), &options).unwrap();
-            result.check().assert_valid();
-            let q = result.quality.expect("quality stage ran");
-            q.interior_before.outside + q.exterior_before.outside
-        };
-        let (with, without) = (outside_before(true), outside_before(false));
+        let (_, with) = construction_outside(shape, true);
+        let (_, without) = construction_outside(shape, false);
         eprintln!(
             "{}: {with} outside with extra minimizers, {without} without",
             shape.name()
@@ -675,27 +689,8 @@ fn extra_minimizers_never_add_construction_slivers() {
             and without)"]
 fn extra_minimizers_reduce_construction_slivers() {
     for shape in [Shape::Sphere, Shape::Torus, Shape::Ellipsoid] {
-        let outside_before = |extra: bool| {
-            let options = Options {
-                extra_minimizers: extra,
-                ..options(5, Region3::Both)
-            };
-            let result = dcmesh::tet::mesh_surface(shape.surface(), &options).unwrap();
-            let check = result.check();
-            check.assert_valid();
-            assert!(
-                check.tiling_error.is_some(),
-                "{}: tiling not measured",
-                shape.name()
-            );
-            let q = result.quality.expect("quality stage ran");
-            (
-                result.extra_minimizers,
-                q.interior_before.outside + q.exterior_before.outside,
-            )
-        };
-        let (inserted, with) = outside_before(true);
-        let (none, without) = outside_before(false);
+        let (inserted, with) = construction_outside(shape, true);
+        let (none, without) = construction_outside(shape, false);
         eprintln!(
             "{}: {inserted} extra minimizers, {with} tets outside before quality ({without} without)",
             shape.name()
