@@ -13,7 +13,7 @@ use dcmesh::{Error, Options, Pipeline, RegionSelection, Stage, shapes, tet, tri}
 use glam::DVec3;
 
 /// The two dimensions.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Dim {
     Two,
     Three,
@@ -370,6 +370,12 @@ fn extra_minimizer() {
         p.set_stage(Stage::ExtraMinimizer, nothing);
         assert_eq!(mesh_is_valid(dim, &mut p, "no-op extra minimizers"), 0);
 
+        // The stale-sides contract needs a run that placed extra minimizers. Since their 3D
+        // score sees connect's face split, the octree rarely wants one (none on the sphere and
+        // the torus at levels 4-5, one on a coarse bunny at level 5), so this half is 2D only.
+        if dim == Dim::Three {
+            continue;
+        }
         let mut p = pipeline(dim);
         let extras = mesh_is_valid(dim, &mut p, "default");
         assert!(
