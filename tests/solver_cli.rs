@@ -347,11 +347,12 @@ fn bad_boxes_are_refused() {
 }
 
 /// A five-pointed star with sharp tips: outside the smooth theory, and without the quality
-/// stage some of its angles leave the target range.
+/// stage some of its angles leave the target range (measured: about 12° and 146° with inner
+/// radius 0.4; the slimmer 0.25 star's construction now stays inside).
 fn star(dir: &Path) -> PathBuf {
     let ring: Vec<[f64; 2]> = (0..=10)
         .map(|i| {
-            let r = if i % 2 == 0 { 1.0 } else { 0.25 };
+            let r = if i % 2 == 0 { 1.0 } else { 0.4 };
             let a = PI * (i % 10) as f64 / 5.0;
             [r * a.cos(), r * a.sin()]
         })

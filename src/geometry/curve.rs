@@ -265,8 +265,10 @@ impl Curve {
         }
         // A cell that cannot put its minimizer on a sharp corner cuts it by up to its side,
         // whatever the distance to the next sample: cells at corners shrink to the tolerance.
+        // Not at acute tips (turn above [`ACUTE_TIP_TURN_DEG`]): fine cells around a narrow
+        // wedge are where the construction can leave the boundary open.
         for (s, &turn) in spacing.iter_mut().zip(&turn_deg) {
-            if turn > CORNER_TURN_DEG {
+            if turn > CORNER_TURN_DEG && turn <= ACUTE_TIP_TURN_DEG {
                 *s = s.min(sampling.chord_error);
             }
         }
@@ -479,6 +481,10 @@ impl Curve {
 
 /// Turn (degrees) above which a polyline point counts as a sharp corner.
 pub const CORNER_TURN_DEG: f64 = 30.0;
+
+/// Turn above which a corner is an acute tip (interior angle below 60°): cells there are not
+/// refined to the tolerance (see [`Curve::new`]).
+pub const ACUTE_TIP_TURN_DEG: f64 = 120.0;
 
 /// The signed area of a closed polygon (positive when counter-clockwise).
 pub fn polygon_area(points: &[DVec2]) -> f64 {
