@@ -235,7 +235,15 @@ impl<const N: usize> Mesh<N> {
     pub fn filter_elements(&self, keep: impl Fn(usize) -> bool) -> Mesh<N> {
         let mut remap = vec![u32::MAX; self.vertices.len()];
         let mut out = Mesh::default();
+        // Sized up front: this copy is made while the unfiltered mesh is alive, near the
+        // peak memory of a run, where doubling vectors would add up to as much again.
+        let count = (0..self.elements.len()).filter(|&i| keep(i)).count();
+        out.elements.reserve_exact(count);
+        out.regions.reserve_exact(count);
         let mut kept = Vec::new();
+        if self.materials.is_some() {
+            kept.reserve_exact(count);
+        }
         for (i, (element, &region)) in self.elements.iter().zip(&self.regions).enumerate() {
             if !keep(i) {
                 continue;
@@ -250,7 +258,9 @@ impl<const N: usize> Mesh<N> {
             }
             out.elements.push(new_element);
             out.regions.push(region);
-            kept.push(i);
+            if self.materials.is_some() {
+                kept.push(i);
+            }
         }
         out.materials = self.materials.as_ref().map(|m| m.select(&kept));
         out.boundary.names = self.boundary.names.clone();

@@ -180,11 +180,12 @@ pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Result
     } else {
         REPAIR_ROUNDS_3D
     };
-    let mut mesh = run_with_repair::<N>(pipeline, rounds)?;
+    let mut whole = run_with_repair::<N>(pipeline, rounds)?;
     let region = options.region;
     let world = pipeline.world();
     let boundary = world.resource::<InputBoundary>().0.clone();
     let root_box = world.resource::<Domain>().bounds();
+    let mesh = &mut whole;
     // Touching polygons carry their loops' labels from connect; under `--regions nested`
     // every region between nested boundaries gets a tag.
     let materials = match (boundary.touching(), options.regions) {
@@ -224,6 +225,8 @@ pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Result
             mesh.filter_elements(|e| keep[e])
         }
     };
+    // The selection is a copy: the whole mesh goes before the boundary search allocates.
+    drop(whole);
     let eps = 1e-9 * (root_box.1 - root_box.0).length();
     mesh.find_boundary(root_box, eps, boundary.as_ref());
     Ok(MeshResult {

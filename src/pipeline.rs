@@ -99,13 +99,48 @@ fn record_error(error: BevyError, context: ErrorContext) {
     STAGE_ERRORS.with(|errors| errors.borrow_mut().push(message));
 }
 
-/// Wall time of one stage run.
+/// Wall time of one stage run, or of all runs of a stage in [`Pipeline::stage_seconds`].
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct StageTiming {
     /// Written as `"name"` in reports.
     #[serde(rename = "name", serialize_with = "serialize_stage")]
     pub stage: Stage,
     pub seconds: f64,
+    /// CPU time of the whole process (every thread) during the stage: on a loaded machine
+    /// wall times measure the load, this measures the work.
+    pub cpu_seconds: f64,
+    /// How many times the stage ran (the repair loop reruns the pipeline).
+    pub runs: usize,
+    /// The process's peak resident memory so far when the stage ended (0 where the platform
+    /// does not tell): the first stage at the final peak is the one that sets it.
+    pub peak_bytes: u64,
+}
+
+/// Peak resident memory of this process so far (VmHWM), in bytes, or 0.
+pub fn peak_resident_bytes() -> u64 {
+    let Ok(status) = std::fs::read_to_string("/proc/self/status") else {
+        return 0;
+    };
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|rest| rest.split_whitespace().next()?.parse::<u64>().ok())
+        .map_or(0, |kb| kb * 1024)
+}
+
+/// User and system CPU time of this process so far, all threads, in seconds (0 where the
+/// platform does not tell).
+pub fn process_cpu_seconds() -> f64 {
+    #[cfg(unix)]
+    {
+        // SAFETY: getrusage only writes the struct it is given.
+        let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+        if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) } == 0 {
+            let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+            return seconds(usage.ru_utime) + seconds(usage.ru_stime);
+        }
+    }
+    0.0
 }
 
 fn serialize_stage<S: serde::Serializer>(stage: &Stage, s: S) -> Result<S::Ok, S::Error> {
@@ -217,6 +252,7 @@ impl Pipeline {
         self.world.insert_resource(ActiveStage(stage));
         clear_outputs(&mut self.world, stage);
         let start = Instant::now();
+        let cpu_start = process_cpu_seconds();
         let (world, schedule) = (&mut self.world, &mut self.schedule);
         let errors = self.threads.install(|| {
             STAGE_ERRORS.with(|errors| errors.borrow_mut().clear());
@@ -226,6 +262,9 @@ impl Pipeline {
         self.timings.push(StageTiming {
             stage,
             seconds: start.elapsed().as_secs_f64(),
+            cpu_seconds: process_cpu_seconds() - cpu_start,
+            runs: 1,
+            peak_bytes: peak_resident_bytes(),
         });
         let failed = |message: String| Error::Stage {
             stage: stage.name(),
@@ -280,14 +319,15 @@ impl Pipeline {
     pub fn stage_seconds(&self) -> Vec<StageTiming> {
         Stage::ALL
             .iter()
-            .map(|&stage| StageTiming {
-                stage,
-                seconds: self
-                    .timings
-                    .iter()
-                    .filter(|t| t.stage == stage)
-                    .map(|t| t.seconds)
-                    .sum(),
+            .map(|&stage| {
+                let runs = self.timings.iter().filter(|t| t.stage == stage);
+                StageTiming {
+                    stage,
+                    seconds: runs.clone().map(|t| t.seconds).sum(),
+                    cpu_seconds: runs.clone().map(|t| t.cpu_seconds).sum(),
+                    runs: runs.clone().count(),
+                    peak_bytes: runs.map(|t| t.peak_bytes).max().unwrap_or(0),
+                }
             })
             .collect()
     }

@@ -129,6 +129,20 @@ fn assert_ball_report(name: &str, report: &Value) {
         .collect();
     assert_eq!(names, dcmesh::Stage::ALL.map(dcmesh::Stage::name), "{name}");
     assert!(stages.iter().all(|s| s["seconds"].as_f64().unwrap() >= 0.0));
+    // Each entry also has the runs, the process CPU time and the peak memory so far, which
+    // only grows from stage to stage.
+    for s in stages {
+        assert!(s["runs"].as_u64().unwrap() >= 1, "{name}: {s}");
+        assert!(s["cpu_seconds"].as_f64().unwrap() >= 0.0, "{name}: {s}");
+    }
+    if cfg!(target_os = "linux") {
+        let peaks: Vec<u64> = stages
+            .iter()
+            .map(|s| s["peak_bytes"].as_u64().unwrap())
+            .collect();
+        assert!(peaks[0] > 0, "{name}: {peaks:?}");
+        assert!(peaks.windows(2).all(|w| w[0] <= w[1]), "{name}: {peaks:?}");
+    }
 }
 
 #[test]

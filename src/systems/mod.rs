@@ -23,10 +23,15 @@ use glam::DVec3;
 use crate::components::{GridKey, Position, Sign, VertexId};
 use crate::resources::GridIndex;
 
-/// Read access to grid points by key, usable from many threads.
-pub struct GridView<'w> {
-    world: &'w World,
-    index: &'w GridIndex,
+/// Read access to grid points by key, usable from many threads: from the adjust stage's flat
+/// [`GridTable`](adjust::GridTable) when it matches the grid (one hash look-up), else from the
+/// entities (a hash and an entity look-up per point).
+pub enum GridView<'w> {
+    Table(&'w adjust::GridTable),
+    Entities {
+        world: &'w World,
+        index: &'w GridIndex,
+    },
 }
 
 /// What the later stages need of one grid point.
@@ -41,26 +46,37 @@ pub struct GridSample {
 impl<'w> GridView<'w> {
     /// A view over the grid points of `world`.
     pub fn new(world: &'w World) -> GridView<'w> {
-        GridView {
-            world,
-            index: world.resource::<GridIndex>(),
+        match world.get_resource::<adjust::GridTable>() {
+            Some(table) if table.matches(world) => GridView::Table(table),
+            _ => GridView::Entities {
+                world,
+                index: world.resource::<GridIndex>(),
+            },
         }
     }
 
     /// True when a grid point with this key exists.
     pub fn contains(&self, key: GridKey) -> bool {
-        self.index.0.contains_key(&key)
+        match self {
+            GridView::Table(table) => table.contains(key),
+            GridView::Entities { index, .. } => index.0.contains_key(&key),
+        }
     }
 
     /// The grid point with this key, if it exists.
     pub fn get(&self, key: GridKey) -> Option<GridSample> {
-        let &entity = self.index.0.get(&key)?;
-        let e = self.world.entity(entity);
-        Some(GridSample {
-            key,
-            position: e.get::<Position>()?.0,
-            sign: *e.get::<Sign>()?,
-            vertex: e.get::<VertexId>()?.0,
-        })
+        match self {
+            GridView::Table(table) => table.get(key).copied(),
+            GridView::Entities { world, index } => {
+                let &entity = index.0.get(&key)?;
+                let e = world.entity(entity);
+                Some(GridSample {
+                    key,
+                    position: e.get::<Position>()?.0,
+                    sign: *e.get::<Sign>()?,
+                    vertex: e.get::<VertexId>()?.0,
+                })
+            }
+        }
     }
 }

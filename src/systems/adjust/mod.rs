@@ -69,18 +69,26 @@ impl GridTable {
         self.index.contains_key(&key)
     }
 
-    /// Makes sure the world's table matches its [`GridIndex`], rebuilding it from the grid-point
-    /// entities if not (or if it is missing).
-    pub fn refresh(world: &mut World) {
+    /// True when this table was built over the world's current [`GridIndex`].
+    pub fn matches(&self, world: &World) -> bool {
         let source = world
             .get_resource_change_ticks::<GridIndex>()
             .map(|t| t.changed);
+        self.source == source && source.is_some()
+    }
+
+    /// Makes sure the world's table matches its [`GridIndex`], rebuilding it from the grid-point
+    /// entities if not (or if it is missing).
+    pub fn refresh(world: &mut World) {
         let fresh = world
             .get_resource::<GridTable>()
-            .is_some_and(|t| t.source == source && source.is_some());
+            .is_some_and(|t| t.matches(world));
         if fresh {
             return;
         }
+        let source = world
+            .get_resource_change_ticks::<GridIndex>()
+            .map(|t| t.changed);
         let generation = world
             .get_resource::<GridTable>()
             .map_or(0, |t| t.generation)

@@ -11,6 +11,7 @@
 
 use bevy_ecs::prelude::*;
 use rayon::prelude::*;
+use smallvec::SmallVec;
 
 use crate::components::keys::neighbor_offsets;
 use crate::components::{Cell, CellKey};
@@ -29,43 +30,69 @@ pub fn balance_tree(world: &mut World) -> Result {
         q.iter(world).map(|c| c.key.level).max().unwrap_or(0)
     };
     for level in (2..=deepest).rev() {
+        // Splits at this level only make coarser cells finer, so a leaf with no too-coarse
+        // neighbour keeps none: each round looks again only at the leaves the last one
+        // flagged (a full rescan per round was a scan of the whole index per round).
+        let mut leaves = leaves_at(world.resource::<CellIndex>(), level);
         loop {
-            let targets = too_coarse(world.resource::<CellIndex>(), level, &offsets);
+            let (targets, flagged) =
+                too_coarse_among(world.resource::<CellIndex>(), &leaves, level, &offsets);
             if targets.is_empty() {
                 break;
             }
             split_leaves(world, &targets);
+            leaves = flagged;
         }
     }
     Ok(())
 }
 
-/// The leaves more than one level coarser than a leaf of `level` they touch, sorted.
-fn too_coarse(index: &CellIndex, level: u8, offsets: &[[i32; 3]]) -> Vec<Entity> {
-    let leaves: Vec<CellKey> = index
+/// The leaves of `level`.
+fn leaves_at(index: &CellIndex, level: u8) -> Vec<CellKey> {
+    index
         .0
         .keys()
         .filter(|k| k.level == level)
         .copied()
-        .collect();
-    let mut coarse: Vec<Entity> = leaves
+        .collect()
+}
+
+/// The leaves more than one level coarser than a leaf of `level` they touch, sorted.
+fn too_coarse(index: &CellIndex, level: u8, offsets: &[[i32; 3]]) -> Vec<Entity> {
+    too_coarse_among(index, &leaves_at(index, level), level, offsets).0
+}
+
+/// [`too_coarse`] for the given leaves of `level`, with the leaves that touch such a cell.
+fn too_coarse_among(
+    index: &CellIndex,
+    leaves: &[CellKey],
+    level: u8,
+    offsets: &[[i32; 3]],
+) -> (Vec<Entity>, Vec<CellKey>) {
+    let found: Vec<(CellKey, SmallVec<[Entity; 4]>)> = leaves
         .par_iter()
-        .flat_map_iter(|key| {
-            offsets.iter().filter_map(move |&offset| {
-                let wanted = key.neighbor(offset)?.ancestor(level - 1);
-                if index.0.contains_key(&wanted) {
-                    return None;
-                }
-                // The leaf covering `wanted`, if it is coarser than `wanted`.
-                (0..level - 1)
-                    .rev()
-                    .find_map(|l| index.0.get(&wanted.ancestor(l)).copied())
-            })
+        .filter_map(|&key| {
+            let coarse: SmallVec<[Entity; 4]> = offsets
+                .iter()
+                .filter_map(|&offset| {
+                    let wanted = key.neighbor(offset)?.ancestor(level - 1);
+                    if index.0.contains_key(&wanted) {
+                        return None;
+                    }
+                    // The leaf covering `wanted`, if it is coarser than `wanted`.
+                    (0..level - 1)
+                        .rev()
+                        .find_map(|l| index.0.get(&wanted.ancestor(l)).copied())
+                })
+                .collect();
+            (!coarse.is_empty()).then_some((key, coarse))
         })
         .collect();
+    let flagged = found.iter().map(|(key, _)| *key).collect();
+    let mut coarse: Vec<Entity> = found.into_iter().flat_map(|(_, c)| c).collect();
     coarse.par_sort_unstable();
     coarse.dedup();
-    coarse
+    (coarse, flagged)
 }
 
 /// The contract after balance: the refine stage's, and strong balance.

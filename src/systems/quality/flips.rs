@@ -46,15 +46,21 @@ impl FlipMesh<'_> {
         dihedral_score(a, b, c, d)
     }
 
-    /// Live tets containing all of `vertices`.
+    /// Live tets containing all of `vertices`, ascending (every star is: tets are added with
+    /// growing numbers), so the shortest star of the vertices gives the same list.
     fn tets_with(&self, vertices: &[u32]) -> SmallVec<[u32; 8]> {
-        self.stars[vertices[0] as usize]
+        let shortest = vertices
+            .iter()
+            .map(|&v| &self.stars[v as usize])
+            .min_by_key(|star| star.len())
+            .expect("a face or edge has vertices");
+        shortest
             .iter()
             .copied()
             .filter(|&e| {
                 self.alive[e as usize] && {
                     let t = self.mesh.elements[e as usize];
-                    vertices[1..].iter().all(|v| t.contains(v))
+                    vertices.iter().all(|v| t.contains(v))
                 }
             })
             .collect()
@@ -473,7 +479,29 @@ pub fn flip_bad_tets(
     below: f64,
     sweeps: usize,
 ) -> usize {
+    let listed = crate::systems::quality::scored_below(mesh, &tet_score, below);
+    flip_listed(mesh, on_surface, below, sweeps, &listed, below).0
+}
+
+/// [`dihedral_score`] of a tet given by its points.
+pub fn tet_score([a, b, c, d]: [DVec3; 4]) -> f64 {
+    dihedral_score(a, b, c, d)
+}
+
+/// [`flip_bad_tets`] given `listed`, ascending, holding every tet whose score is below `keep`
+/// (at least `below`), so that no full scan is needed. Returns the number of flips and the
+/// survivors of `listed` with the new tets below `keep`, renumbered as the dead tets are
+/// dropped, ascending: flips move no vertex, so that again holds every tet below `keep`.
+pub fn flip_listed(
+    mesh: &mut TetMesh,
+    on_surface: &(dyn Fn(DVec3) -> bool + Sync),
+    below: f64,
+    sweeps: usize,
+    listed: &[u32],
+    keep: f64,
+) -> (usize, Vec<u32>) {
     use rayon::prelude::*;
+    let original = mesh.elements.len() as u32;
     use std::sync::atomic::{AtomicU8, Ordering};
     let positions = mesh.vertices.clone();
     let cache: Vec<AtomicU8> = (0..positions.len()).map(|_| AtomicU8::new(0)).collect();
@@ -498,8 +526,9 @@ pub fn flip_bad_tets(
     let mut flips = 0;
     // Positions do not change here, so a tet's score never does: after the first scan only
     // the new bad tets and the old ones next to a change can need a flip.
-    let mut bad: Vec<u32> = (0..fm.mesh.elements.len() as u32)
-        .into_par_iter()
+    let mut bad: Vec<u32> = listed
+        .par_iter()
+        .copied()
         .filter(|&e| fm.score(fm.mesh.elements[e as usize]) < below)
         .collect();
     for _ in 0..sweeps {
@@ -544,12 +573,31 @@ pub fn flip_bad_tets(
             view.alive[e as usize] && view.score(view.mesh.elements[e as usize]) < below
         }));
     }
+    let total = fm.mesh.elements.len() as u32;
+    let view = &fm;
+    let added: Vec<u32> = (original..total)
+        .into_par_iter()
+        .filter(|&e| view.alive[e as usize] && view.score(view.mesh.elements[e as usize]) < keep)
+        .collect();
     let FlipMesh { mesh, alive, .. } = fm;
-    let mut keep = alive.iter();
-    let mut keep2 = alive.iter();
-    mesh.elements.retain(|_| *keep.next().unwrap());
-    mesh.regions.retain(|_| *keep2.next().unwrap());
-    flips
+    // Compacted number of each surviving tet.
+    let mut renumber = Vec::with_capacity(alive.len());
+    let mut next = 0u32;
+    for &a in &alive {
+        renumber.push(next);
+        next += u32::from(a);
+    }
+    let still: Vec<u32> = listed
+        .iter()
+        .chain(&added)
+        .filter(|&&e| alive[e as usize])
+        .map(|&e| renumber[e as usize])
+        .collect();
+    let mut keep_element = alive.iter();
+    let mut keep_region = alive.iter();
+    mesh.elements.retain(|_| *keep_element.next().unwrap());
+    mesh.regions.retain(|_| *keep_region.next().unwrap());
+    (flips, still)
 }
 
 #[cfg(test)]

@@ -119,14 +119,39 @@ pub fn improve<const N: usize>(
     target: f64,
     sweeps: usize,
 ) -> usize {
+    let bad = scored_below(mesh, &score, target);
+    improve_listed(mesh, mobility, project, score, target, sweeps, bad).0
+}
+
+/// The elements whose score is below `target`, in ascending order.
+pub fn scored_below<const N: usize>(
+    mesh: &Mesh<N>,
+    score: &(impl Fn([DVec3; N]) -> f64 + Sync),
+    target: f64,
+) -> Vec<u32> {
+    (0..mesh.elements.len() as u32)
+        .into_par_iter()
+        .filter(|&e| score(mesh.elements[e as usize].map(|w| mesh.vertices[w as usize])) < target)
+        .collect()
+}
+
+/// [`improve`] given the elements below `target` ([`scored_below`]), which the caller often
+/// knows already: a full rescan per round was a third of the 3D stage. Returns the number of
+/// vertices moved and the elements still below `target` afterwards, in ascending order (every
+/// sweep rescores the old list and the stars of moved vertices, so the list stays complete).
+pub fn improve_listed<const N: usize>(
+    mesh: &mut Mesh<N>,
+    mobility: &[Mobility],
+    project: impl Fn(DVec3) -> DVec3 + Sync,
+    score: impl Fn([DVec3; N]) -> f64 + Sync,
+    target: f64,
+    sweeps: usize,
+    mut bad: Vec<u32>,
+) -> (usize, Vec<u32>) {
     let (offsets, items) = stars(mesh);
     let star = |v: u32| &items[offsets[v as usize] as usize..offsets[v as usize + 1] as usize];
     let directions = directions(Mesh::<N>::DIM);
     let mut moved = vec![false; mesh.vertices.len()];
-    let mut bad: Vec<u32> = (0..mesh.elements.len() as u32)
-        .into_par_iter()
-        .filter(|&e| score(mesh.elements[e as usize].map(|w| mesh.vertices[w as usize])) < target)
-        .collect();
     // Round stamp of the last independent set that blocked each vertex.
     let mut blocked = vec![u32::MAX; mesh.vertices.len()];
     let mut round = 0u32;
@@ -194,7 +219,7 @@ pub fn improve<const N: usize>(
             break;
         }
     }
-    moved.iter().filter(|&&m| m).count()
+    (moved.iter().filter(|&&m| m).count(), bad)
 }
 
 /// The pattern search of [`improve`] for one vertex: the candidate position with the best

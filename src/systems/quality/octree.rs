@@ -6,7 +6,8 @@ use bevy_ecs::prelude::*;
 use crate::mesh::{Region, TetMesh};
 use crate::resources::{AngleRange, QualityOutcome};
 use crate::resources::{InputBoundary, MeshOutput};
-use crate::systems::quality::{Mobility, improve, vertex_mobility};
+use crate::systems::quality::flips::{flip_listed, tet_score};
+use crate::systems::quality::{Mobility, improve_listed, scored_below, vertex_mobility};
 
 use crate::geometry::angles::{dihedral_score, orient3};
 
@@ -74,29 +75,44 @@ pub fn quality_octree(world: &mut World) -> Result {
     // Flips first: they remove the flat tets vertex moves cannot lift (four vertices on a
     // planar part) and most tets outside the range, far cheaper than the moves. Then moves,
     // and again, since each unlocks configurations for the other.
+    // The tets below the moves' target, handed from step to step instead of rescanning the
+    // mesh: flips and moves each return the list they leave.
     let surface_mobility = mobility;
     let (mut flips, mut moved) = (0, 0);
     let mut mobility = surface_mobility.clone();
+    let mut listed = scored_below(&mesh, &tet_score, QUALITY_TARGET);
     for _ in 0..QUALITY_ROUNDS {
-        let flipped = super::flips::flip_bad_tets(&mut mesh, &on_surface, 0.0, 4);
+        let (flipped, after) = flip_listed(&mut mesh, &on_surface, 0.0, 4, &listed, QUALITY_TARGET);
         flips += flipped;
         mobility = free_one_sided_vertices(&mesh, &surface_mobility);
-        let shifted = improve(
+        let (shifted, after) = improve_listed(
             &mut mesh,
             &mobility,
             |p| boundary.closest(p).point,
-            |[a, b, c, d]| dihedral_score(a, b, c, d),
+            tet_score,
             QUALITY_TARGET,
             QUALITY_SWEEPS,
+            after,
         );
+        listed = after;
         moved += shifted;
         if flipped + shifted == 0 {
             break;
         }
     }
-    untangle(&mut mesh, &mobility, |p| boundary.closest(p).point, 8);
+    if untangle(
+        &mut mesh,
+        &mobility,
+        |p| boundary.closest(p).point,
+        8,
+        &listed,
+    )
+    .is_some()
+    {
+        listed = scored_below(&mesh, &tet_score, 0.0);
+    }
     // Then whatever the moves left outside the target range.
-    flips += super::flips::flip_bad_tets(&mut mesh, &on_surface, 0.0, 4);
+    flips += flip_listed(&mut mesh, &on_surface, 0.0, 4, &listed, 0.0).0;
     let after = dihedral_ranges(&mesh);
     world.insert_resource(QualityOutcome::from_ranges(before, after, moved, flips));
     world.resource_mut::<MeshOutput<4>>().0 = mesh;
@@ -128,13 +144,16 @@ fn free_one_sided_vertices(mesh: &TetMesh, mobility: &[Mobility]) -> Vec<Mobilit
 
 /// Last resort against inverted tets left by the vertex moves: for each vertex of an inverted
 /// tet, try positions (the centroid of its star, pattern steps) that lower the number of
-/// non-positive tets around it, then raise the worst score. Returns how many remain inverted.
+/// non-positive tets around it, then raise the worst score. `listed` holds every tet with a
+/// negative score (inverted ones among them), so the first look needs no full scan. Returns
+/// how many remain inverted, or `None` when none was and the mesh is untouched.
 pub fn untangle(
     mesh: &mut TetMesh,
     mobility: &[Mobility],
     project: impl Fn(glam::DVec3) -> glam::DVec3,
     sweeps: usize,
-) -> usize {
+    listed: &[u32],
+) -> Option<usize> {
     use glam::DVec3;
     use rayon::prelude::*;
     let inverted = |mesh: &TetMesh| -> Vec<u32> {
@@ -146,9 +165,16 @@ pub fn untangle(
             })
             .collect()
     };
-    let mut bad = inverted(mesh);
+    let mut bad: Vec<u32> = listed
+        .iter()
+        .copied()
+        .filter(|&e| {
+            let [a, b, c, d] = mesh.elements[e as usize].map(|v| mesh.vertices[v as usize]);
+            orient3(a, b, c, d) <= 0.0
+        })
+        .collect();
     if bad.is_empty() {
-        return 0;
+        return None;
     }
     // Built only when something is inverted: most meshes leave here.
     let (offsets, items) = crate::systems::quality::stars(mesh);
@@ -229,5 +255,5 @@ pub fn untangle(
             break;
         }
     }
-    bad.len()
+    Some(bad.len())
 }
