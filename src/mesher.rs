@@ -185,23 +185,22 @@ pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Result
     let world = pipeline.world();
     let boundary = world.resource::<InputBoundary>().0.clone();
     let root_box = world.resource::<Domain>().bounds();
-    let mesh = &mut whole;
     // Touching polygons carry their loops' labels from connect; under `--regions nested`
     // every region between nested boundaries gets a tag.
     let materials = match (boundary.touching(), options.regions) {
         (Some(touching), mode) => {
-            let labels = mesh.materials.take().map(|m| m.tags).unwrap_or_default();
+            let labels = whole.materials.take().map(|m| m.tags).unwrap_or_default();
             Some(Materials::touching(
                 &labels,
                 touching,
                 mode == RegionMode::Nested,
             ))
         }
-        (None, RegionMode::Nested) => Some(Materials::nested(&mesh, boundary.as_ref())),
+        (None, RegionMode::Nested) => Some(Materials::nested(&whole, boundary.as_ref())),
         (None, RegionMode::Parity) => None,
     };
     let mut mesh = match materials {
-        None => mesh.filter(|r| region.keeps(r)),
+        None => whole.filter(|r| region.keeps(r)),
         Some(materials) => {
             // The selection goes by material: the interior is every region some input
             // component encloses (a cavity, a part in a part), the exterior the rest.
@@ -211,18 +210,18 @@ pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Result
                 RegionSelection::Exterior => outside(e),
                 RegionSelection::Both => true,
             };
-            let keep: Vec<bool> = (0..mesh.len()).map(keep).collect();
+            let keep: Vec<bool> = (0..whole.len()).map(keep).collect();
             // The sides become "enclosed by some component" and "outside all": the two
             // regions the invariants hold for (a cavity kept with its shell is no hole).
-            for (region, &tag) in mesh.regions.iter_mut().zip(&materials.tags) {
+            for (region, &tag) in whole.regions.iter_mut().zip(&materials.tags) {
                 *region = if tag == EXTERIOR_TAG {
                     Region::Exterior
                 } else {
                     Region::Interior
                 };
             }
-            mesh.materials = Some(materials);
-            mesh.filter_elements(|e| keep[e])
+            whole.materials = Some(materials);
+            whole.filter_elements(|e| keep[e])
         }
     };
     // The selection is a copy: the whole mesh goes before the boundary search allocates.
