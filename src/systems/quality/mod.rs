@@ -102,27 +102,6 @@ fn directions(dim: usize) -> SmallVec<[DVec3; 26]> {
 /// Pattern-search steps, as fractions of the shortest edge at the vertex.
 const STEPS: [f64; 4] = [0.3, 0.15, 0.075, 0.0375];
 
-/// Raises the worst element score around vertices whose star has a score below `target`,
-/// by trying candidate positions (pattern search, projected for boundary vertices) and keeping
-/// the best that improves the star's worst score. `score` is positive when an element is
-/// within the angle range, and very negative when it is inverted. Returns how many vertices
-/// moved. Only the elements below the target and the stars of moved vertices are rescored.
-///
-/// Each sweep splits the vertices to move into independent sets (no two share an element) and
-/// searches the vertices of one set in parallel: every search then reads positions no other
-/// search of the set changes, so the result does not depend on the thread count.
-pub fn improve<const N: usize>(
-    mesh: &mut Mesh<N>,
-    mobility: &[Mobility],
-    project: impl Fn(DVec3) -> DVec3 + Sync,
-    score: impl Fn([DVec3; N]) -> f64 + Sync,
-    target: f64,
-    sweeps: usize,
-) -> usize {
-    let bad = scored_below(mesh, &score, target);
-    improve_listed(mesh, mobility, project, score, target, sweeps, bad).0
-}
-
 /// The elements whose score is below `target`, in ascending order.
 pub fn scored_below<const N: usize>(
     mesh: &Mesh<N>,
@@ -135,11 +114,19 @@ pub fn scored_below<const N: usize>(
         .collect()
 }
 
-/// [`improve`] given the elements below `target` ([`scored_below`]), which the caller often
-/// knows already: a full rescan per round was a third of the 3D stage. Returns the number of
-/// vertices moved and the elements still below `target` afterwards, in ascending order (every
-/// sweep rescores the old list and the stars of moved vertices, so the list stays complete).
-pub fn improve_listed<const N: usize>(
+/// Raises the worst element score around vertices whose star has a score below `target`,
+/// by trying candidate positions (pattern search, projected for boundary vertices) and keeping
+/// the best that improves the star's worst score. `score` is positive when an element is
+/// within the angle range, and very negative when it is inverted. `bad` holds the elements
+/// below the target, ascending ([`scored_below`]; callers often know them already, and a full
+/// rescan per round was a third of the 3D stage). Only they and the stars of moved vertices
+/// are rescored. Returns how many vertices moved and the elements still below the target,
+/// ascending: the list stays complete, so the next step needs no rescan either.
+///
+/// Each sweep splits the vertices to move into independent sets (no two share an element) and
+/// searches the vertices of one set in parallel: every search then reads positions no other
+/// search of the set changes, so the result does not depend on the thread count.
+pub fn improve<const N: usize>(
     mesh: &mut Mesh<N>,
     mobility: &[Mobility],
     project: impl Fn(DVec3) -> DVec3 + Sync,

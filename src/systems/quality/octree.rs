@@ -7,7 +7,7 @@ use crate::mesh::{Region, TetMesh};
 use crate::resources::{AngleRange, QualityOutcome};
 use crate::resources::{InputBoundary, MeshOutput};
 use crate::systems::quality::flips::{flip_listed, tet_score};
-use crate::systems::quality::{Mobility, improve_listed, scored_below, vertex_mobility};
+use crate::systems::quality::{Mobility, improve, scored_below, vertex_mobility};
 
 use crate::geometry::angles::{dihedral_score, orient3};
 
@@ -85,7 +85,7 @@ pub fn quality_octree(world: &mut World) -> Result {
         let (flipped, after) = flip_listed(&mut mesh, &on_surface, 0.0, 4, &listed, QUALITY_TARGET);
         flips += flipped;
         mobility = free_one_sided_vertices(&mesh, &surface_mobility);
-        let (shifted, after) = improve_listed(
+        let (shifted, after) = improve(
             &mut mesh,
             &mobility,
             |p| boundary.closest(p).point,
