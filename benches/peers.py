@@ -7,7 +7,7 @@ resident memory per element, and the ratio of dcmesh's elements/s to the peer's 
 input (above 1 means dcmesh is faster). The machine is shared and noisy, so the paired ratio is
 the figure to quote, not the absolute times.
 
-    python3 benches/peers.py                 # bunny levels 6-7, China map; 1 and 2 threads
+    python3 benches/peers.py                 # bunny levels 6-7, a sphere, China map; 1 and 2 threads
     python3 benches/peers.py --levels 6 7 8  # more sizes
     python3 benches/peers.py --quick         # a small sphere and circle (no shared data needed)
 
@@ -196,6 +196,21 @@ def dcmesh_run(exe, mode, source, level_args, threads, tmp):
     return wall, rss, elements
 
 
+def three_d_case(table, exe, tetgen, tmp, surface, volume, case, dc_args, thread_counts):
+    """dcmesh at each thread count, then TetGen with a volume bound giving a tet count of the
+    same order."""
+    runs = {t: dcmesh_run(exe, "tet", surface, dc_args, t, tmp) for t in thread_counts}
+    n_target = runs[thread_counts[0]][2]
+    shutil.copy(surface, tmp / "peer.off")
+    max_volume = 3.0 * volume / n_target
+    wall_t, rss_t = run([tetgen, f"-pq1.414a{max_volume:.6g}Q", tmp / "peer.off"])
+    n_t = ele_count(tmp / "peer.1.ele")
+    for threads, (wall, rss, n) in runs.items():
+        row(table, case, f"dcmesh tet, {threads} thread(s)", wall, rss, n,
+            (n / wall) / (n_t / wall_t))
+    row(table, case, "tetgen -pq1.414a", wall_t, rss_t, n_t)
+
+
 def row(table, case, tool, wall, rss, elements, ratio=None):
     table.append(dict(case=case, tool=tool, seconds=wall, elements=elements,
                       elements_per_s=elements / wall, bytes_per_element=rss / elements,
@@ -217,6 +232,11 @@ def main():
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--region", default="interior", choices=["interior", "both"],
                         help="dcmesh region in 3D (TetGen meshes the interior)")
+    parser.add_argument("--sphere-levels", type=int, nargs="+", default=[6],
+                        help="levels of the generated sphere (an icosphere, 5120 triangles)")
+    parser.add_argument("--china", default="--min-level 9 --max-level 14",
+                        help="dcmesh options on the China map (the default gives ~149k "
+                             "interior triangles)")
     parser.add_argument("--quick", action="store_true",
                         help="small generated shapes only (sphere, circle)")
     parser.add_argument("--json", type=Path, help="also write the table as JSON")
@@ -229,34 +249,18 @@ def main():
 
         # 3D: the same OFF file for both.
         bunny = DATA / "3d" / "bunny.obj"
+        cases = []
         if bunny.exists() and not args.quick:
-            vertices, faces = read_obj(bunny)
-            name = "bunny"
-        else:
-            vertices, faces = sphere_surface(4)
-            name = "sphere"
-            args.levels = [5] if args.quick else args.levels
-        surface = tmp / f"{name}.off"
-        write_off(surface, vertices, faces)
-        volume = tet_volume(vertices, faces)
-        for level in args.levels:
-            case = f"{name} level {level} {args.region}"
-            runs = {}
-            for threads in args.threads:
-                wall, rss, n = dcmesh_run(exe, "tet", surface,
-                                          ["--max-level", str(level), "--region", args.region],
-                                          threads, tmp)
-                runs[threads] = (wall, rss, n)
-            # TetGen with a volume bound that gives a tet count of the same order.
-            n_target = runs[args.threads[0]][2]
-            shutil.copy(surface, tmp / "peer.off")
-            max_volume = 3.0 * volume / n_target
-            wall_t, rss_t = run([tetgen, f"-pq1.414a{max_volume:.6g}Q", tmp / "peer.off"])
-            n_t = ele_count(tmp / "peer.1.ele")
-            for threads, (wall, rss, n) in runs.items():
-                row(table, case, f"dcmesh tet, {threads} thread(s)", wall, rss, n,
-                    (n / wall) / (n_t / wall_t))
-            row(table, case, "tetgen -pq1.414a", wall_t, rss_t, n_t)
+            cases.append(("bunny", read_obj(bunny), args.levels))
+        cases.append(("sphere", sphere_surface(4), [5] if args.quick else args.sphere_levels))
+        for name, (vertices, faces), levels in cases:
+            surface = tmp / f"{name}.off"
+            write_off(surface, vertices, faces)
+            volume = tet_volume(vertices, faces)
+            for level in levels:
+                three_d_case(table, exe, tetgen, tmp, surface, volume,
+                             f"{name} level {level} {args.region}",
+                             ["--max-level", str(level), "--region", args.region], args.threads)
 
         # 2D: the GeoJSON for dcmesh, the same rings as a .poly for Triangle.
         source, rings = (None, None) if args.quick else china_rings()
@@ -268,11 +272,12 @@ def main():
         poly = tmp / "peer.poly"
         write_poly(poly, rings)
         area = sum(ring_area(r) for r in rings)
-        runs = {t: dcmesh_run(exe, "tri", source, [], t, tmp) for t in args.threads}
+        china_args = args.china.split() if name == "china" else []
+        runs = {t: dcmesh_run(exe, "tri", source, china_args, t, tmp) for t in args.threads}
         n_target = runs[args.threads[0]][2]
         wall_t, rss_t = run([triangle, f"-pq30a{2.0 * area / n_target:.6g}Q", poly])
         n_t = ele_count(tmp / "peer.1.ele")
-        case = f"{name} map, default options" if name == "china" else "circle"
+        case = f"china map {args.china}" if name == "china" else "circle"
         for threads, (wall, rss, n) in runs.items():
             row(table, case, f"dcmesh tri, {threads} thread(s)", wall, rss, n,
                 (n / wall) / (n_t / wall_t))

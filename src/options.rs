@@ -215,6 +215,16 @@ impl Options {
 pub const LEVEL_LIMIT: u8 = crate::components::keys::MAX_DEPTH - 2;
 
 impl Options {
+    /// The regions the mesher keeps (`[interior, exterior]`), which the stages build and
+    /// improve. Nested materials do not follow the two sides, so they keep both.
+    pub fn kept_regions(&self) -> [bool; 2] {
+        match (self.regions, self.region) {
+            (RegionMode::Parity, RegionSelection::Interior) => [true, false],
+            (RegionMode::Parity, RegionSelection::Exterior) => [false, true],
+            _ => [true, true],
+        }
+    }
+
     /// Checks ranges; returns a clear message for the first bad option.
     pub fn validate(&self) -> Result<()> {
         if self.max_level > LEVEL_LIMIT {

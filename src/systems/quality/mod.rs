@@ -26,7 +26,11 @@
 //!   [`InputBoundary`](crate::resources::InputBoundary) and
 //!   [`CurveInput`](crate::resources::CurveInput) (2D) to keep boundary vertices on the input.
 //! - Writes: [`MeshOutput`](crate::resources::MeshOutput) (same vertices, moved; elements
-//!   flipped), [`QualityOutcome`] for the report.
+//!   flipped; only the kept regions, [`Options::kept_regions`](crate::Options::kept_regions)),
+//!   [`QualityOutcome`] for the report (the kept regions).
+//! - Works in parts ([`improve_by_parts`]): the band around the interface, then each kept
+//!   region with the interface fixed, so a single-region run gives exactly that region of
+//!   `--region both`.
 //! - Optional: with no systems, or a system that does nothing, the mesh is the construction's
 //!   and the report has no quality outcome. The pipeline removes [`QualityOutcome`] before the
 //!   stage runs, so an outcome always describes the last run.
@@ -295,6 +299,168 @@ pub fn vertex_mobility(world: &mut World, count: usize) -> Vec<Mobility> {
         }
     }
     mobility
+}
+
+/// Vertices where elements of both regions meet (the interface between the regions).
+pub fn interface_vertices<const N: usize>(mesh: &Mesh<N>) -> Vec<bool> {
+    let mut touches = vec![0u8; mesh.vertices.len()];
+    for (e, &r) in mesh.elements.iter().zip(&mesh.regions) {
+        for &v in e {
+            touches[v as usize] |= r as u8;
+        }
+    }
+    touches.iter().map(|&t| t == 3).collect()
+}
+
+/// `ranges` (`[interior, exterior]`) with the regions that are not kept emptied: the report
+/// describes the output.
+pub fn kept_ranges(mut ranges: [AngleRange; 2], keep: [bool; 2]) -> [AngleRange; 2] {
+    for (range, kept) in ranges.iter_mut().zip(keep) {
+        if !kept {
+            *range = AngleRange::EMPTY;
+        }
+    }
+    ranges
+}
+
+/// How many element rings around the interface the shared band of [`improve_by_parts`] has
+/// movable vertices in. Fewer constrain the interface's neighbourhood more (its vertices are
+/// fixed once the regions are improved alone): with 1 ring the thin plates and the rotated
+/// box of `tests/mesh3d.rs` lost up to 2.9° of their smallest dihedral angle; with 2 or 3
+/// only the thin plate at level 6 loses 0.41° (its largest angle drops 17°).
+pub const BAND_RINGS: usize = 3;
+
+/// Runs `improve` (a whole quality pass over a mesh, given how its vertices may move; returns
+/// vertices moved and flips) in parts whose outcome does not depend on which regions are
+/// kept, so that `--region interior` gives the interior of `--region both` exactly:
+///
+/// 1. the band around the interface: every element with a vertex within [`BAND_RINGS`] element
+///    rings of an interface vertex, both regions; only those vertices (whose whole star lies
+///    in the band) may move, so nothing outside the band changes;
+/// 2. each kept region alone, with the interface (after 1) fixed: a region's free vertices and
+///    its flips see only its own elements, so the other region cannot change them.
+///
+/// The elements of a region that is not kept are dropped, except in the band, before any
+/// work; the mesh comes back with the kept regions only.
+pub fn improve_by_parts<const N: usize>(
+    mesh: &mut Mesh<N>,
+    mobility: &[Mobility],
+    keep: [bool; 2],
+    mut improve: impl FnMut(&mut Mesh<N>, &[Mobility]) -> (usize, usize),
+) -> (usize, usize) {
+    use crate::mesh::Region;
+    let side = |r: Region| usize::from(r == Region::Exterior);
+    let interface = interface_vertices(mesh);
+    // Vertices within BAND_RINGS element rings of the interface.
+    let mut near = interface;
+    for _ in 0..BAND_RINGS {
+        let mut next = near.clone();
+        for e in &mesh.elements {
+            if e.iter().any(|&v| near[v as usize]) {
+                for &v in e {
+                    next[v as usize] = true;
+                }
+            }
+        }
+        near = next;
+    }
+    let in_band = |e: &[u32; N]| e.iter().any(|&v| near[v as usize]);
+    if keep != [true; 2] {
+        retain_elements(mesh, |e, r| keep[side(r)] || in_band(e));
+    }
+    let band_mobility: Vec<Mobility> = mobility
+        .iter()
+        .zip(&near)
+        .map(|(&m, &n)| if n { m } else { Mobility::Fixed })
+        .collect();
+    let select: Vec<bool> = mesh.elements.iter().map(in_band).collect();
+    let (mut moved, mut flipped) = improve_part(mesh, &select, &band_mobility, &mut improve);
+    let interface = interface_vertices(mesh);
+    let region_mobility: Vec<Mobility> = mobility
+        .iter()
+        .zip(&interface)
+        .map(|(&m, &i)| if i { Mobility::Fixed } else { m })
+        .collect();
+    for (k, region) in [Region::Interior, Region::Exterior].into_iter().enumerate() {
+        if keep[k] {
+            let select: Vec<bool> = mesh.regions.iter().map(|&r| r == region).collect();
+            let (m, f) = improve_part(mesh, &select, &region_mobility, &mut improve);
+            moved += m;
+            flipped += f;
+        }
+    }
+    if keep != [true; 2] {
+        retain_elements(mesh, |_, r| keep[side(r)]);
+    }
+    (moved, flipped)
+}
+
+/// Keeps the elements (with their regions) for which `keep` holds, in order.
+fn retain_elements<const N: usize>(
+    mesh: &mut Mesh<N>,
+    keep: impl Fn(&[u32; N], crate::mesh::Region) -> bool,
+) {
+    let mut write = 0;
+    for read in 0..mesh.elements.len() {
+        if keep(&mesh.elements[read], mesh.regions[read]) {
+            mesh.elements[write] = mesh.elements[read];
+            mesh.regions[write] = mesh.regions[read];
+            write += 1;
+        }
+    }
+    mesh.elements.truncate(write);
+    mesh.regions.truncate(write);
+}
+
+/// Runs `improve` on the elements `select` picks (all vertices stay, so numbers and positions
+/// are shared) and puts its result back after the others.
+fn improve_part<const N: usize>(
+    mesh: &mut Mesh<N>,
+    select: &[bool],
+    mobility: &[Mobility],
+    improve: &mut impl FnMut(&mut Mesh<N>, &[Mobility]) -> (usize, usize),
+) -> (usize, usize) {
+    let mut part = Mesh::<N> {
+        vertices: std::mem::take(&mut mesh.vertices),
+        ..Mesh::default()
+    };
+    let (mut rest, mut rest_regions) = (Vec::new(), Vec::new());
+    for ((e, r), &s) in mesh.elements.iter().zip(&mesh.regions).zip(select) {
+        if s {
+            part.elements.push(*e);
+            part.regions.push(*r);
+        } else {
+            rest.push(*e);
+            rest_regions.push(*r);
+        }
+    }
+    let counts = if part.elements.is_empty() {
+        (0, 0)
+    } else {
+        improve(&mut part, mobility)
+    };
+    mesh.vertices = part.vertices;
+    if part.elements.len() == mesh.elements.len() - rest.len() {
+        // As many elements as before (2D flips, moves): back in their places, so a pass that
+        // changes nothing leaves the mesh as it was.
+        let mut changed = part.elements.iter().zip(&part.regions);
+        for ((e, r), _) in mesh
+            .elements
+            .iter_mut()
+            .zip(mesh.regions.iter_mut())
+            .zip(select)
+            .filter(|(_, s)| **s)
+        {
+            let (new, region) = changed.next().expect("as many as selected");
+            (*e, *r) = (*new, *region);
+        }
+    } else {
+        rest.append(&mut part.elements);
+        rest_regions.append(&mut part.regions);
+        mesh.elements = rest;
+        mesh.regions = rest_regions;
+    }
+    counts
 }
 
 /// The contract after quality: the connect stage's, on the improved mesh.

@@ -69,24 +69,45 @@ pub fn quality_octree(world: &mut World) -> Result {
             Mobility::OnBoundary
         };
     }
-    let before = dihedral_ranges(&mesh);
+    let keep = world
+        .resource::<crate::resources::Settings>()
+        .0
+        .kept_regions();
     let eps_surface = (hi - lo).length() * 1e-10;
     let on_surface = |p| boundary.distance(p) <= eps_surface;
+    let before = super::kept_ranges(dihedral_ranges(&mesh), keep);
+    let (moved, flips) = super::improve_by_parts(&mut mesh, &mobility, keep, |part, mobility| {
+        improve_tets(part, mobility, &*boundary, &on_surface)
+    });
+    let after = dihedral_ranges(&mesh);
+    world.insert_resource(QualityOutcome::from_ranges(before, after, moved, flips));
+    world.resource_mut::<MeshOutput<4>>().0 = mesh;
+    Ok(())
+}
+
+/// The quality pass over one part of the mesh (see [`super::improve_by_parts`]): flips, then
+/// moves, in rounds; untangling; a last round of flips. `surface_mobility` says how each
+/// vertex may move when it touches both regions. Returns (vertices moved, flips).
+pub fn improve_tets(
+    mesh: &mut TetMesh,
+    surface_mobility: &[Mobility],
+    boundary: &dyn crate::geometry::Boundary,
+    on_surface: &(dyn Fn(glam::DVec3) -> bool + Sync),
+) -> (usize, usize) {
     // Flips first: they remove the flat tets vertex moves cannot lift (four vertices on a
     // planar part) and most tets outside the range, far cheaper than the moves. Then moves,
     // and again, since each unlocks configurations for the other.
     // The tets below the moves' target, handed from step to step instead of rescanning the
     // mesh: flips and moves each return the list they leave.
-    let surface_mobility = mobility;
     let (mut flips, mut moved) = (0, 0);
-    let mut mobility = surface_mobility.clone();
-    let mut listed = scored_below(&mesh, &tet_score, QUALITY_TARGET);
+    let mut mobility = surface_mobility.to_vec();
+    let mut listed = scored_below(mesh, &tet_score, QUALITY_TARGET);
     for _ in 0..QUALITY_ROUNDS {
-        let (flipped, after) = flip_listed(&mut mesh, &on_surface, 0.0, 4, &listed, QUALITY_TARGET);
+        let (flipped, after) = flip_listed(mesh, on_surface, 0.0, 4, &listed, QUALITY_TARGET);
         flips += flipped;
-        mobility = free_one_sided_vertices(&mesh, &surface_mobility);
+        mobility = free_one_sided_vertices(mesh, surface_mobility);
         let (shifted, after) = improve(
-            &mut mesh,
+            mesh,
             &mobility,
             |p| boundary.closest(p).point,
             tet_score,
@@ -100,40 +121,24 @@ pub fn quality_octree(world: &mut World) -> Result {
             break;
         }
     }
-    if untangle(
-        &mut mesh,
-        &mobility,
-        |p| boundary.closest(p).point,
-        8,
-        &listed,
-    )
-    .is_some()
-    {
-        listed = scored_below(&mesh, &tet_score, 0.0);
+    if untangle(mesh, &mobility, |p| boundary.closest(p).point, 8, &listed).is_some() {
+        listed = scored_below(mesh, &tet_score, 0.0);
     }
     // Then whatever the moves left outside the target range.
-    flips += flip_listed(&mut mesh, &on_surface, 0.0, 4, &listed, 0.0).0;
-    let after = dihedral_ranges(&mesh);
-    world.insert_resource(QualityOutcome::from_ranges(before, after, moved, flips));
-    world.resource_mut::<MeshOutput<4>>().0 = mesh;
-    Ok(())
+    flips += flip_listed(mesh, on_surface, 0.0, 4, &listed, 0.0).0;
+    (moved, flips)
 }
 
 /// Only vertices where the two regions meet must stay on the surface; a surface vertex whose
 /// elements are all on one side may move freely, which frees slivers whose four vertices all
 /// lie on the surface. Recomputed after flips, which can change who meets whom.
 fn free_one_sided_vertices(mesh: &TetMesh, mobility: &[Mobility]) -> Vec<Mobility> {
-    let mut touches = vec![0u8; mesh.vertices.len()];
-    for (t, r) in mesh.elements.iter().zip(&mesh.regions) {
-        for &v in t {
-            touches[v as usize] |= *r as u8;
-        }
-    }
+    let interface = super::interface_vertices(mesh);
     mobility
         .iter()
-        .zip(&touches)
-        .map(|(&m, &t)| {
-            if m == Mobility::OnBoundary && t != 3 {
+        .zip(&interface)
+        .map(|(&m, &both)| {
+            if m == Mobility::OnBoundary && !both {
                 Mobility::Free
             } else {
                 m

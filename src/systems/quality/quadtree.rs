@@ -947,8 +947,15 @@ pub fn quality_quadtree(world: &mut World) -> Result {
     let curve = world.resource::<crate::resources::CurveInput>().0.clone();
     let mut mesh = std::mem::take(&mut world.resource_mut::<crate::resources::MeshOutput<3>>().0);
     let mobility = vertex_mobility(world, mesh.vertices.len());
-    let (before, after, moved, flipped) =
-        improve_triangles_with_ranges(&mut mesh, &mobility, &curve, TARGET, ROUNDS);
+    let keep = world
+        .resource::<crate::resources::Settings>()
+        .0
+        .kept_regions();
+    let before = kept_ranges(triangle_ranges(&mesh), keep);
+    let (moved, flipped) = improve_by_parts(&mut mesh, &mobility, keep, |part, mobility| {
+        improve_triangles(part, mobility, &curve, TARGET, ROUNDS)
+    });
+    let after = triangle_ranges(&mesh);
     world.insert_resource(QualityOutcome::from_ranges(before, after, moved, flipped));
     world.resource_mut::<crate::resources::MeshOutput<3>>().0 = mesh;
     Ok(())

@@ -15,6 +15,7 @@
 //!   placeholder until the minimize stage); [`CellIndex`], the leaves by key. Only leaves are
 //!   entities: a split cell is despawned. A rerun keeps the tree and splits what is still too
 //!   coarse.
+//! - `--min-level` is not applied far inside a region that is not kept ([`MinLevel`]).
 //! - Checked after the stage ([`contract`]): there are leaves, each has a
 //!   [`BoundaryPiece`], [`CellIndex`] lists exactly them, and they tile the root cell.
 
@@ -36,6 +37,52 @@ pub const PENDING_MINIMIZERS: CellMinimizers = CellMinimizers {
     primary: Entity::PLACEHOLDER,
     extra: None,
 };
+
+/// How far from the boundary, in cells of `--min-level`, a cell of a region that is not kept
+/// is still split to `--min-level`. Everything the kept region and the quality stage's
+/// interface band read lies within a few such cells of the boundary (boundary cells, the two
+/// element rings of the band, the cells around their edges), so the tree there, and with it
+/// the boundary, is the one `--region both` builds.
+pub const KEPT_MARGIN_CELLS: f64 = 8.0;
+
+/// The `--min-level` rule: a cell above that level is split, unless it lies wholly in a region
+/// that is not kept, farther than [`KEPT_MARGIN_CELLS`] from the boundary (no element there
+/// is output, so the cells stay as coarse as balance allows).
+pub struct MinLevel {
+    min_level: u8,
+    keep: [bool; 2],
+    boundary: std::sync::Arc<dyn Boundary>,
+    domain: Domain,
+}
+
+impl MinLevel {
+    pub fn new(world: &World) -> MinLevel {
+        let options = &world.resource::<crate::resources::Settings>().0;
+        MinLevel {
+            min_level: options.min_level.max(2),
+            keep: options.kept_regions(),
+            boundary: world.resource::<InputBoundary>().0.clone(),
+            domain: *world.resource::<Domain>(),
+        }
+    }
+
+    /// Is `key` split for `--min-level`?
+    pub fn splits(&self, key: CellKey) -> bool {
+        if key.level >= self.min_level {
+            return false;
+        }
+        if self.keep == [true; 2] {
+            return true;
+        }
+        let (lo, hi) = self.domain.cell_box(key);
+        let centre = (lo + hi) * 0.5;
+        let reach = KEPT_MARGIN_CELLS * self.domain.root_size / (1u64 << self.min_level) as f64;
+        if self.boundary.distance(centre) <= reach + (hi - lo).length() * 0.5 {
+            return true;
+        }
+        self.keep[usize::from(!self.boundary.is_inside(centre))]
+    }
+}
 
 /// Spawns the root cell with every boundary primitive, if the tree is empty.
 pub fn ensure_root(world: &mut World) {

@@ -120,9 +120,10 @@ pub fn refine_octree(world: &mut World) -> Result {
     let min_level = settings.min_level.max(2);
     let (lo, hi) = solid.surface.bounding_box();
     let threshold = settings.tolerance * (hi - lo).length();
+    let min_split = super::MinLevel::new(world);
     refine_with(world, |key: CellKey, triangles| {
         if key.level < min_level {
-            return true;
+            return min_split.splits(key);
         }
         if triangles.is_empty() {
             return false;

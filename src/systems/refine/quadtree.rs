@@ -27,9 +27,10 @@ pub fn refine_quadtree(world: &mut World) -> Result {
         .max_level
         .saturating_add(TOPOLOGY_EXTRA_LEVELS)
         .min(crate::options::LEVEL_LIMIT);
+    let min_split = super::MinLevel::new(world);
     refine_with(world, |key, segments| {
         if key.level < min_level {
-            return true;
+            return min_split.splits(key);
         }
         if segments.is_empty() || key.level >= topology_limit {
             return false;
