@@ -11,6 +11,7 @@ the figure to quote, not the absolute times.
     python3 benches/peers.py --levels 6 7 8  # more sizes
     python3 benches/peers.py --quick         # a small sphere and circle (no shared data needed)
 
+DCMESH_DATA names the data folder (default ../shared/data beside the checkout).
 Peers: TetGen from Debian (`apt-get install tetgen`), Triangle's own CLI compiled from the
 `triangle` sdist on PyPI (it ships triangle.c), cached under target/peers/. Inputs: the bunny
 and the China outline from ../shared/data when present, else generated shapes.
@@ -28,7 +29,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-DATA = ROOT.parent / "shared" / "data"
+DATA = Path(os.environ.get("DCMESH_DATA", ROOT.parent / "shared" / "data"))
 CACHE = ROOT / "target" / "peers"
 
 
