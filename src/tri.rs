@@ -147,7 +147,7 @@ pub fn mesh_curve(curve: Curve, options: &Options) -> Result<MeshResult<3>> {
 const RETRY_GROWTHS: [f64; 2] = [0.0371, 0.0713];
 
 /// [`mesh_curve`] without the final check: the mesh comes back even when it is invalid, after
-/// the retries with a shifted root box ([`RETRY_GROWTHS`]) also failed.
+/// the retries with a shifted root box (two growths of a few percent) also failed.
 pub fn mesh_curve_unchecked(curve: Curve, options: &Options) -> Result<MeshResult<3>> {
     let once = |options: &Options| {
         let mut pipeline = pipeline(curve.clone(), options)?;
