@@ -346,41 +346,37 @@ fn bad_boxes_are_refused() {
     );
 }
 
-/// A five-pointed star with sharp tips: outside the smooth theory, and without the quality
-/// stage some of its angles leave the target range (measured: about 12° and 146° with inner
-/// radius 0.4; the slimmer 0.25 star's construction now stays inside).
-fn star(dir: &Path) -> PathBuf {
-    let ring: Vec<[f64; 2]> = (0..=10)
-        .map(|i| {
-            let r = if i % 2 == 0 { 1.0 } else { 0.4 };
-            let a = PI * (i % 10) as f64 / 5.0;
-            [r * a.cos(), r * a.sin()]
-        })
-        .collect();
-    geojson(dir, "star.geojson", &[ring])
-}
-
 #[test]
 fn angles_outside_the_target_warn_and_strict_fails() {
     let dir = tempfile::tempdir().unwrap();
-    let input = star(dir.path());
-    let output = dir.path().join("star.vtu");
-    let report_path = dir.path().join("star.json");
+    // The 3D construction alone leaves the target on a ball (its tets at 2:1 changes near the
+    // surface); the 2D construction now stays inside on the shapes tried (stars included).
+    let input = obj(
+        dir.path(),
+        "ball.obj",
+        &dcmesh::geometry::surface::shapes::icosphere(3, DVec3::ZERO, 1.0),
+    );
+    let output = dir.path().join("ball.vtu");
+    let report_path = dir.path().join("ball.json");
     let report_arg = report_path.to_str().unwrap();
-    let args = ["--no-quality", "--report", report_arg];
-    let out = succeeds("tri", &input, &output, &args);
+    let args = ["--no-quality", "--max-level", "4", "--report", report_arg];
+    let mode = "tet";
+    let out = succeeds(mode, &input, &output, &args);
     let stderr = text(&out.stderr);
     let report = read_json(&report_path);
     let outside = report["outside_target"].as_u64().unwrap();
-    assert!(outside > 0, "the star should leave the target: {report:#}");
     assert!(
-        stderr.contains("warning") && stderr.contains(&format!("{outside} angles outside")),
+        outside > 0,
+        "the ball's construction should leave the target: {report:#}"
+    );
+    assert!(
+        stderr.contains("warning") && stderr.contains(&format!("{outside} dihedral angles outside")),
         "{stderr}"
     );
     assert!(stderr.contains("the worst"), "{stderr}");
 
     std::fs::remove_file(&output).unwrap();
-    let strict = dcmesh("tri", &input, &output, &[&args[..], &["--strict"]].concat());
+    let strict = dcmesh(mode, &input, &output, &[&args[..], &["--strict"]].concat());
     assert_eq!(strict.status.code(), Some(3), "{}", text(&strict.stderr));
     assert!(text(&strict.stderr).contains("warning"));
     assert!(output.exists(), "--strict still writes the mesh");

@@ -248,7 +248,7 @@ impl Curve {
             let range = w[0] as usize..w[1] as usize;
             decompose(&all[range.clone()], sampling, &mut is_sample[range]);
         }
-        let mut spacing = nearest_other_sample(&all, &is_sample, &grid, &segments);
+        let spacing = nearest_other_sample(&all, &is_sample, &grid, &segments);
         let mut turn_deg = vec![0.0; all.len()];
         for w in loop_starts.windows(2) {
             let (start, n) = (w[0] as usize, (w[1] - w[0]) as usize);
@@ -261,15 +261,6 @@ impl Curve {
         if let Some(t) = &touching {
             for (turn, _) in turn_deg.iter_mut().zip(&t.junction).filter(|(_, j)| **j) {
                 *turn = 180.0;
-            }
-        }
-        // A cell that cannot put its minimizer on a sharp corner cuts it by up to its side,
-        // whatever the distance to the next sample: cells at corners shrink to the tolerance.
-        // Not at acute tips (turn above [`ACUTE_TIP_TURN_DEG`]): fine cells around a narrow
-        // wedge are where the construction can leave the boundary open.
-        for (s, &turn) in spacing.iter_mut().zip(&turn_deg) {
-            if turn > CORNER_TURN_DEG && turn <= ACUTE_TIP_TURN_DEG {
-                *s = s.min(sampling.chord_error);
             }
         }
         Ok(Curve {
@@ -481,10 +472,6 @@ impl Curve {
 
 /// Turn (degrees) above which a polyline point counts as a sharp corner.
 pub const CORNER_TURN_DEG: f64 = 30.0;
-
-/// Turn above which a corner is an acute tip (interior angle below 60°): cells there are not
-/// refined to the tolerance (see [`Curve::new`]).
-pub const ACUTE_TIP_TURN_DEG: f64 = 120.0;
 
 /// The signed area of a closed polygon (positive when counter-clockwise).
 pub fn polygon_area(points: &[DVec2]) -> f64 {
