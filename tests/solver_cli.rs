@@ -370,7 +370,8 @@ fn angles_outside_the_target_warn_and_strict_fails() {
         "the ball's construction should leave the target: {report:#}"
     );
     assert!(
-        stderr.contains("warning") && stderr.contains(&format!("{outside} dihedral angles outside")),
+        stderr.contains("warning")
+            && stderr.contains(&format!("{outside} dihedral angles outside")),
         "{stderr}"
     );
     assert!(stderr.contains("the worst"), "{stderr}");
