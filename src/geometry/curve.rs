@@ -202,7 +202,7 @@ impl Curve {
             while ring.len() > 1 && (ring[0] - ring[ring.len() - 1]).length() <= eps {
                 ring.pop();
             }
-            if ring.len() < 3 || polygon_area(&ring).abs() <= eps * diagonal {
+            if has_no_area(&ring, diagonal) {
                 return Err(format!(
                     "outline {} is degenerate (fewer than 3 distinct points or no area)",
                     index + 1
@@ -472,6 +472,12 @@ impl Curve {
 
 /// Turn (degrees) above which a polyline point counts as a sharp corner.
 pub const CORNER_TURN_DEG: f64 = 30.0;
+
+/// A ring that encloses nothing at the scale of the input (`diagonal`: of its bounding box):
+/// fewer than 3 points, or an area within rounding of zero.
+pub fn has_no_area(ring: &[DVec2], diagonal: f64) -> bool {
+    ring.len() < 3 || polygon_area(ring).abs() <= 1e-12 * diagonal * diagonal
+}
 
 /// The signed area of a closed polygon (positive when counter-clockwise).
 pub fn polygon_area(points: &[DVec2]) -> f64 {

@@ -12,7 +12,7 @@ use i_overlay::float::single::SingleFloatOverlay;
 use rustc_hash::FxHashMap;
 
 use crate::geometry::contour::Contour;
-use crate::geometry::curve::{Sampling, polygon_area, sample_contours};
+use crate::geometry::curve::{Sampling, has_no_area, polygon_area, sample_contours};
 
 /// Which points the rings enclose when they overlap or cross themselves.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -117,10 +117,19 @@ pub fn repair(
             i_overlay::core::fill_rule::FillRule::NonZero,
         );
     }
+    // Slivers (a map's island of a few nanometres) would be refused by the curve: dropped.
+    let (lo, hi) = loops
+        .iter()
+        .flatten()
+        .fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), &p| {
+            (lo.min(p), hi.max(p))
+        });
+    let diagonal = (hi - lo).length();
     let rings: Vec<Vec<DVec2>> = shapes
         .into_iter()
         .flatten()
         .map(|ring| ring.into_iter().map(|[x, y]| DVec2::new(x, y)).collect())
+        .filter(|ring: &Vec<DVec2>| !has_no_area(ring, diagonal))
         .collect();
     let summary = RepairSummary {
         rings_before: contours.len(),
@@ -190,6 +199,27 @@ mod tests {
         assert!(even.is_empty());
         let (nonzero, summary) = repair(&input, FillRule::NonZero, FINE, 0.01);
         assert_eq!(nonzero.len(), 1);
+        assert!((summary.area_after - 1.0).abs() < 1e-9, "{summary}");
+    }
+
+    #[test]
+    fn a_ring_without_area_is_dropped() {
+        let sliver = vec![
+            DVec2::new(0.5, 2.0),
+            DVec2::new(0.5 + 1e-6, 2.0 + 2e-6),
+            DVec2::new(0.5 + 2e-6, 2.0 - 1e-6),
+        ];
+        assert!(
+            has_no_area(&sliver, 2.0),
+            "no area at the scale of the square"
+        );
+        let input = [
+            Contour::polygon(&square(0.0, 0.0, 1.0)),
+            Contour::polygon(&sliver),
+        ];
+        let (out, summary) = repair(&input, FillRule::EvenOdd, FINE, 0.01);
+        assert_eq!((summary.rings_before, summary.rings_after), (2, 1));
+        assert_eq!(out.len(), 1);
         assert!((summary.area_after - 1.0).abs() < 1e-9, "{summary}");
     }
 
