@@ -46,6 +46,23 @@ fn main() {
     for (config, cut, what) in table.failures.iter().take(20) {
         text += &format!("- {config}, cut {cut:?}: {what}\n");
     }
+    if std::env::var_os("LIST").is_some() {
+        // LIST=1: every cut whose worst triangle of a rule leaves the bound.
+        for (config, cut, rule, lo, hi) in &table.outside {
+            println!(
+                "outside | {config} | {} | {lo:.2} | {hi:.2} | {:.4} | {:+.4}",
+                rule.name(),
+                cut.normal_deg,
+                cut.offset
+            );
+        }
+    }
+    text += &format!(
+        "{} (configuration, cut, rule) triples outside ({}°, {}°).\n",
+        table.outside.len(),
+        dcmesh::enumerate2d::BOUND.0,
+        dcmesh::enumerate2d::BOUND.1
+    );
     println!("{text}");
     eprintln!("{:.1} s", start.elapsed().as_secs_f64());
     if write {

@@ -19,6 +19,9 @@ use crate::pipeline::Stage;
 use crate::resources::{Domain, MeshOutput, RefineRequests, VertexCount};
 use crate::systems::refine::refine_with;
 
+/// The bound issue 8 asks of 2D: the paper's (19.47°, 141.06°) widened by its own 1.27°.
+pub const BOUND: (f64, f64) = (18.2, 142.33);
+
 /// Side of the root box, in units of the coarse cells.
 const ROOT: f64 = 16.0;
 /// Level of the coarse cells (side 1).
@@ -473,6 +476,9 @@ pub struct Table {
     pub rows: Vec<(String, Rule, Worst)>,
     /// (configuration, cut, what went wrong) of every invalid mesh or repair request.
     pub failures: Vec<(String, Cut, String)>,
+    /// (configuration, cut, rule, min, max) of every cut whose worst triangle of a rule
+    /// leaves [`BOUND`].
+    pub outside: Vec<(String, Cut, Rule, f64, f64)>,
     pub cuts: usize,
 }
 
@@ -555,6 +561,11 @@ pub fn sweep(configs: &[Configuration], normals: usize, offsets: usize) -> Table
                 table.failures.push((config.label(), cut, what));
             }
             for (rule, w) in outcome.rules {
+                if w.min_deg <= BOUND.0 || w.max_deg >= BOUND.1 {
+                    table
+                        .outside
+                        .push((config.label(), cut, rule, w.min_deg, w.max_deg));
+                }
                 match worst.iter_mut().find(|(r, _)| *r == rule) {
                     Some((_, acc)) => acc.merge(&w),
                     None => worst.push((rule, w)),

@@ -20,7 +20,7 @@
 //! the extra-minimizer and connect stages reuse.
 
 use bevy_ecs::prelude::*;
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 use smallvec::SmallVec;
 
@@ -359,8 +359,11 @@ fn boundary_minimizer(
         (in_fan_kernel, Sight::Fan, false),
     ] {
         let mut best: Option<(f64, DVec3)> = None;
+        let reach = if box_only { 0.5 } else { 1.0 } * size;
         for &s in segments {
-            let (a, b) = curve.segment(s);
+            let Some((a, b)) = segment_near(curve, s, center, reach) else {
+                continue;
+            };
             for i in 0..=32 {
                 let p = (a + (b - a) * (i as f64 / 32.0)).extend(0.0);
                 let d = (p - center).length();
@@ -521,13 +524,51 @@ fn slide_colour(key: CellKey) -> usize {
     ((x / size) & 1) as usize | (((y / size) & 1) as usize) << 1 | ((key.level & 1) as usize) << 2
 }
 
+/// The part of curve segment `s` inside the square of half-side `reach` around `center`, if
+/// any. Candidates are spread over this part only: spread over a segment much longer than the
+/// cell (a straight edge of a polygon, the enumeration's cuts), none fell in a small cell, whose
+/// minimizer then left it (1.77° in the dense enumeration).
+fn segment_near(curve: &Curve, s: u32, center: DVec3, reach: f64) -> Option<(DVec2, DVec2)> {
+    let (a, b) = curve.segment(s);
+    let (lo, hi) = (
+        center.truncate() - DVec2::splat(reach),
+        center.truncate() + DVec2::splat(reach),
+    );
+    // Liang-Barsky: the parameter range of a + t (b - a) inside the box.
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for axis in 0..2 {
+        if d[axis] == 0.0 {
+            if a[axis] < lo[axis] || a[axis] > hi[axis] {
+                return None;
+            }
+            continue;
+        }
+        let (u, v) = (
+            (lo[axis] - a[axis]) / d[axis],
+            (hi[axis] - a[axis]) / d[axis],
+        );
+        t0 = t0.max(u.min(v));
+        t1 = t1.min(u.max(v));
+    }
+    (t0 <= t1).then(|| (a + d * t0, a + d * t1))
+}
+
 /// Calls `visit` with the curve points of the cell that may serve as its minimizer: points
 /// spread along the curve pieces inside the cell (the caller tests which the cell sees).
 #[inline]
-fn for_slide_candidates(curve: &Curve, segments: &[u32], mut visit: impl FnMut(DVec3)) {
+fn for_slide_candidates(
+    curve: &Curve,
+    segments: &[u32],
+    center: DVec3,
+    size: f64,
+    mut visit: impl FnMut(DVec3),
+) {
     let per_segment = (40 / segments.len().max(1)).clamp(3, 16);
     for &s in segments {
-        let (a, b) = curve.segment(s);
+        let Some((a, b)) = segment_near(curve, s, center, size * 0.5) else {
+            continue;
+        };
         for i in 0..=per_segment {
             visit((a + (b - a) * (i as f64 / per_segment as f64)).extend(0.0));
         }
@@ -693,7 +734,7 @@ fn slide(
             best = (scores, c);
         }
     };
-    for_slide_candidates(curve, segments, |c| {
+    for_slide_candidates(curve, segments, center, size, |c| {
         if in_cell(center, size, c) {
             consider(c);
         }
