@@ -179,16 +179,20 @@ pub enum Rule {
     Filler,
     /// An edge with one end snapped, split on the diagonal of its two cells' minimizers.
     SnappedSplit,
+    /// An inner edge coned to a cell's minimizer taken on a snapped point of its polygon
+    /// (three grid points).
+    InnerOnSnapped,
 }
 
 impl Rule {
-    pub const ALL: [Rule; 6] = [
+    pub const ALL: [Rule; 7] = [
         Rule::InnerCentre,
         Rule::InnerBoundary,
         Rule::SignChange,
         Rule::ExtraFan,
         Rule::Filler,
         Rule::SnappedSplit,
+        Rule::InnerOnSnapped,
     ];
 
     pub fn name(self) -> &'static str {
@@ -199,6 +203,7 @@ impl Rule {
             Rule::ExtraFan => "inner edge, extra minimizer",
             Rule::Filler => "filler (m, m', v)",
             Rule::SnappedSplit => "edge with one end snapped, split",
+            Rule::InnerOnSnapped => "inner edge, minimizer on a snapped point",
         }
     }
 }
@@ -393,6 +398,7 @@ pub fn run_cut_with(
             .filter_map(|&v| kinds[v as usize])
             .collect();
         let rule = match apexes.as_slice() {
+            [] => Rule::InnerOnSnapped,
             [m] if m.extra => Rule::ExtraFan,
             [m] if m.on_boundary => Rule::InnerBoundary,
             [_] => Rule::InnerCentre,

@@ -126,10 +126,12 @@ fn construction_stays_in_range_down_to_1e_5() {
     assert!(misses.is_empty(), "{}", misses.join("\n"));
 }
 
-/// Issue 8 also asks that the range never gets worse as the tolerance tightens. Known to fail:
-/// inside the bound the worst angle still moves with the tolerance (two circles 2% apart
-/// 27.66° at 1e-4, 18.85° at 1e-5; flower with a hole 23.83° -> 21.15°; circle 26.97° ->
-/// 26.84°), so it is not run in CI.
+/// Issue 8 also asks that the range never gets worse as the tolerance tightens. Known to fail
+/// as written (no slack at all): inside the bound the worst angle still moves with the
+/// tolerance by up to a few degrees (circle 28.00° -> 26.97° -> 26.84°; flower with a hole
+/// 23.84° -> 21.15°; S band 24.07° -> 19.47°; two circles 2% apart 28.05° -> 27.66° ->
+/// 26.81°, it fell to 18.85° before a minimizer on a snapped point could get an extra
+/// minimizer), so it is not run in CI.
 #[test]
 #[ignore]
 fn construction_does_not_get_worse_as_the_tolerance_tightens() {

@@ -27,7 +27,7 @@ use crate::systems::GridSample;
 use crate::systems::adjust::GridTable;
 use crate::systems::connect::quadtree::split_partner;
 use crate::systems::minimize::CellClass;
-use crate::systems::minimize::quadtree::{QuadCells, is_sign_change};
+use crate::systems::minimize::quadtree::{QuadCells, in_fan_kernel, is_sign_change};
 use crate::systems::quality::quadtree::{ScoreFloor, fast_score_2d};
 
 use super::{better, clear_extra_sides, score_floor, spawn_extra_minimizers};
@@ -83,7 +83,9 @@ fn for_cell_triangles(
         let (a, b) = (&samples[k], &samples[(k + 1) % n]);
         let prev_in = mask >> ((k + n - 1) % n) & 1 == 1;
         let this_in = mask >> k & 1 == 1;
-        if this_in != prev_in && moving {
+        // A minimizer on a polygon vertex (a snapped point) has no triangles at that vertex:
+        // connect drops them (a repeated vertex).
+        if this_in != prev_in && moving && a.position != m {
             // Filler at vertex a between the edge before it and this edge.
             let go_on = if this_in {
                 visit(a.position, extra, m)
@@ -95,8 +97,12 @@ fn for_cell_triangles(
             }
         }
         let is_sign_change = !a.sign.is_zero() && !b.sign.is_zero() && a.sign != b.sign;
-        if !is_sign_change && (if this_in { moving } else { fixed }) {
-            let apex = if this_in { extra } else { m };
+        let apex = if this_in { extra } else { m };
+        if !is_sign_change
+            && (if this_in { moving } else { fixed })
+            && a.position != apex
+            && b.position != apex
+        {
             let go_on = match split_partner(a, b, apex, across.get(k).copied().flatten()) {
                 Some(o) => visit(a.position, o, apex) && visit(b.position, apex, o),
                 None => visit(a.position, b.position, apex),
@@ -353,15 +359,8 @@ pub fn extra_minimizers_quadtree(world: &mut World) -> Result {
                     return None;
                 }
                 let samples = c.samples(grid);
-                // A minimizer on a snapped point has no fan over the edges at it to share.
-                if crate::systems::minimize::quadtree::on_vertex(&samples, m).is_some() {
-                    return None;
-                }
                 let n = samples.len();
-                let fan_positive = (0..n).all(|k| {
-                    let (a, b) = (&samples[k], &samples[(k + 1) % n]);
-                    is_sign_change(a, b) || orient2(a.position, b.position, m) > 0.0
-                });
+                let fan_positive = in_fan_kernel(&samples, m);
                 let center = domain.cell_center(c.key);
                 let size = domain.cell_size(c.key);
                 if fan_positive && (m - center).length() <= size * 0.25 {
