@@ -43,8 +43,8 @@ fn quick_sweep_is_valid() {
 }
 
 /// The bound of issue 8 on every configuration and rule of the quick sweep. The dense sweep
-/// still breaks it at 2:1 changes (1.77° / 158.28°, `docs/guarantee-2d.md`), so this is a
-/// guard against regressions, not the proof.
+/// still breaks it at 2:1 changes, by at most 0.62° (17.81° / 142.95°,
+/// `docs/guarantee-2d.md`), so this is a guard against regressions, not the proof.
 #[test]
 fn quick_sweep_stays_in_range() {
     let table = sweep(&configurations(), 12, 3);
