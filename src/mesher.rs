@@ -95,6 +95,11 @@ fn run_within_limits(
         if let Some(refused) = world.remove_resource::<crate::limits::SizeRefused>() {
             return Err(crate::Error::TooLarge(refused.0));
         }
+        if stage == Stage::Connect
+            && let Some(mut table) = world.get_resource_mut::<crate::systems::adjust::GridTable>()
+        {
+            table.release();
+        }
         if stage == Stage::Balance {
             let leaves = world.resource::<CellIndex>().0.len() as u64;
             let dim = world.resource::<Domain>().dim;

@@ -219,7 +219,20 @@ impl Common {
     }
 }
 
+/// Above this size glibc maps every allocation on its own, so that a freed stage buffer goes
+/// back to the system. Its default threshold grows to 32 MiB after the first large free, and
+/// the freed buffers then stay resident: measured on the bunny at level 7, 278 MB peak
+/// instead of 224 MB, for 0.2 s more system time.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+const MMAP_THRESHOLD: i32 = 256 << 10;
+
 fn main() -> ExitCode {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets an allocator parameter; nothing has been allocated yet that
+    // the change could affect (it applies to later allocations).
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, MMAP_THRESHOLD);
+    }
     let cli = Cli::parse();
     let outcome = match &cli.command {
         Command::Tri(args) => run(args, 2),

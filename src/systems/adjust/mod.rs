@@ -77,6 +77,16 @@ impl GridTable {
         self.source == source && source.is_some()
     }
 
+    /// Frees the points once no later stage reads them (after connect), keeping the generation
+    /// so that caches built over the old grid still see a new one; [`GridTable::refresh`]
+    /// rebuilds it if it is needed again.
+    pub fn release(&mut self) {
+        *self = GridTable {
+            generation: self.generation,
+            ..GridTable::default()
+        };
+    }
+
     /// Makes sure the world's table matches its [`GridIndex`], rebuilding it from the grid-point
     /// entities if not (or if it is missing).
     pub fn refresh(world: &mut World) {
@@ -145,64 +155,64 @@ fn collect_grid_points(world: &mut World) -> (Vec<NewPoint>, Vec<u32>) {
             }
         });
     corners.par_sort_unstable_by_key(|c| c.0);
-    // (corner, primitive) of the boundary cells only, and the other points of their half grid
-    // on their boundary (side midpoints in 2D; edge midpoints and face centres in 3D): a
-    // finer neighbour's corner there (a hanging node) must see the surface through the coarse
-    // cell, or it stays unmoved next to it (measured in 2D: 0.04 cells from a line, a 4.6°
-    // triangle).
-    let mut touching: Vec<(GridKey, u32)> = cells
+    let mut points: Vec<NewPoint> = corners
+        .chunk_by(|a, b| a.0 == b.0)
+        .map(|group| NewPoint {
+            key: group[0].0,
+            grid: group.iter().map(|c| c.1).fold(f64::INFINITY, f64::min),
+            primitives: 0..0,
+        })
+        .collect();
+    drop(corners);
+    // (grid point, boundary cell) for the points on a boundary cell's boundary: its corners and
+    // the other points of its half grid there (side midpoints in 2D; edge midpoints and face
+    // centres in 3D): a finer neighbour's corner there (a hanging node) must see the surface
+    // through the coarse cell, or it stays unmoved next to it (measured in 2D: 0.04 cells
+    // from a line, a 4.6° triangle). Pairs of cells, not of primitives: a coarse cell holds
+    // many primitives, and (point, primitive) pairs were the peak of the whole run.
+    let slot = |k: GridKey| points.binary_search_by_key(&k, |p| p.key).ok();
+    let mut touching: Vec<(u32, u32)> = cells
         .par_iter()
-        .filter(|(_, piece)| !piece.primitives.is_empty())
-        .flat_map_iter(|(cell, piece)| {
-            let h = cell.key.size() / 2;
-            let origin = cell.key.origin;
-            let dim = domain.dim;
-            let halves = (h > 0)
-                .then(|| 0..3u32.pow(dim as u32))
-                .into_iter()
-                .flatten()
-                .filter_map(move |i| {
-                    let steps = [i % 3, i / 3 % 3, i / 9];
-                    let middle = steps.iter().take(dim).filter(|&&s| s == 1).count();
-                    // Neither a corner (no middle step) nor the cell's centre (all middle).
-                    (middle > 0 && middle < dim)
-                        .then(|| GridKey::new([0, 1, 2].map(|a| origin[a] + h * steps[a])))
-                });
-            cell.key
-                .corners(dim)
-                .chain(halves)
-                .flat_map(move |k| piece.primitives.iter().map(move |&p| (k, p)))
+        .enumerate()
+        .filter(|(_, (_, piece))| !piece.primitives.is_empty())
+        .flat_map_iter(|(c, (cell, _))| {
+            half_grid_points(cell.key, domain.dim)
+                .filter_map(move |k| slot(k).map(|p| (p as u32, c as u32)))
         })
         .collect();
     touching.par_sort_unstable();
-    touching.dedup();
-    let mut points: Vec<NewPoint> = Vec::with_capacity(corners.len() / 3);
-    let mut primitives: Vec<u32> = Vec::with_capacity(touching.len());
-    let mut t = 0;
-    let mut i = 0;
-    while i < corners.len() {
-        let key = corners[i].0;
-        let mut grid = corners[i].1;
-        i += 1;
-        while i < corners.len() && corners[i].0 == key {
-            grid = grid.min(corners[i].1);
-            i += 1;
+    let mut primitives: Vec<u32> = Vec::new();
+    let mut scratch: Vec<u32> = Vec::new();
+    for group in touching.chunk_by(|a, b| a.0 == b.0) {
+        scratch.clear();
+        for &(_, c) in group {
+            scratch.extend_from_slice(&cells[c as usize].1.primitives);
         }
-        while t < touching.len() && touching[t].0 < key {
-            t += 1;
-        }
+        scratch.sort_unstable();
+        scratch.dedup();
         let start = primitives.len();
-        while t < touching.len() && touching[t].0 == key {
-            primitives.push(touching[t].1);
-            t += 1;
-        }
-        points.push(NewPoint {
-            key,
-            grid,
-            primitives: start..primitives.len(),
-        });
+        primitives.extend_from_slice(&scratch);
+        points[group[0].0 as usize].primitives = start..primitives.len();
     }
     (points, primitives)
+}
+
+/// The corners of a cell and the points of its half grid on its boundary that are neither a
+/// corner nor its centre.
+fn half_grid_points(key: crate::components::CellKey, dim: usize) -> impl Iterator<Item = GridKey> {
+    let h = key.size() / 2;
+    let origin = key.origin;
+    let halves = (h > 0)
+        .then(|| 0..3u32.pow(dim as u32))
+        .into_iter()
+        .flatten()
+        .filter_map(move |i| {
+            let steps = [i % 3, i / 3 % 3, i / 9];
+            let middle = steps.iter().take(dim).filter(|&&s| s == 1).count();
+            (middle > 0 && middle < dim)
+                .then(|| GridKey::new([0, 1, 2].map(|a| origin[a] + h * steps[a])))
+        });
+    key.corners(dim).chain(halves)
 }
 
 /// Where a grid point goes and which side it is on. Where touching loops meet closer than

@@ -217,10 +217,32 @@ fn push_tet(out: &mut Vec<([u32; 4], Region)>, v: [Vtx; 4], region: Region) {
 
 /// New vertices (ghosts on the root box, points on the surface for split faces) made by one
 /// cell, numbered after all grid points and minimizers once every cell is done.
+#[derive(Default)]
 struct CellOutput {
     tets: Vec<([u32; 4], Region)>,
     new_vertices: Vec<DVec3>,
     sign_change_edges: Vec<(GridKey, GridKey)>,
+}
+
+impl CellOutput {
+    /// `self` followed by `next` (cells in order): the per-cell lists go into one as they are
+    /// made instead of all being kept until a merged copy exists beside them.
+    fn append(mut self, next: CellOutput) -> CellOutput {
+        if self.tets.is_empty() && self.new_vertices.is_empty() && self.sign_change_edges.is_empty()
+        {
+            return next;
+        }
+        let shift = self.new_vertices.len() as u32;
+        self.tets.extend(
+            next.tets
+                .iter()
+                .map(|&(t, r)| (t.map(|v| if v & NEW != 0 { v + shift } else { v }), r)),
+        );
+        self.new_vertices.extend_from_slice(&next.new_vertices);
+        self.sign_change_edges
+            .extend_from_slice(&next.sign_change_edges);
+        self
+    }
 }
 
 /// Marks ids of new vertices: the high bit, replaced by the global number at the end.
@@ -257,7 +279,7 @@ pub fn connect_octree(world: &mut World) -> Result {
             })
             .collect();
         let class_of = |key: CellKey| classes[&key];
-        let outputs: Vec<CellOutput> = cells
+        let outputs: CellOutput = cells
             .par_iter()
             .map(|&(cell, minimizers, extra_sides)| {
                 let mut out = CellOutput {
@@ -435,38 +457,28 @@ pub fn connect_octree(world: &mut World) -> Result {
                 }
                 out
             })
-            .collect();
+            .fold(CellOutput::default, CellOutput::append)
+            .reduce(CellOutput::default, CellOutput::append);
+        let CellOutput {
+            mut tets,
+            new_vertices,
+            sign_change_edges: mut edges,
+        } = outputs;
         // Number the new vertices after the existing ones.
-        let mut offsets = Vec::with_capacity(outputs.len());
-        let mut total = first_new;
-        for o in &outputs {
-            offsets.push(total);
-            total += o.new_vertices.len() as u32;
-        }
-        let mut edges: Vec<(GridKey, GridKey)> = outputs
-            .iter()
-            .flat_map(|o| o.sign_change_edges.iter().copied())
-            .collect();
+        tets.par_iter_mut().for_each(|(t, _)| {
+            for v in t {
+                if *v & NEW != 0 {
+                    *v = first_new + (*v & !NEW);
+                }
+            }
+        });
         edges.par_sort_unstable();
         edges.dedup();
-        let mut tets: Vec<([u32; 4], Region)> = outputs
-            .par_iter()
-            .zip(&offsets)
-            .flat_map_iter(|(o, &offset)| {
-                o.tets.iter().map(move |&(t, r)| {
-                    (
-                        t.map(|v| if v & NEW != 0 { offset + (v & !NEW) } else { v }),
-                        r,
-                    )
-                })
-            })
-            .collect();
         let pyramids: Vec<([u32; 4], Region)> = edges
             .par_iter()
             .flat_map_iter(|&(a, b)| sign_change_tets(&grid, index, &domain, world, a, b))
             .collect();
         tets.extend(pyramids);
-        let new_vertices: Vec<DVec3> = outputs.into_iter().flat_map(|o| o.new_vertices).collect();
         (tets, new_vertices)
     };
     let count = world.resource::<VertexCount>().0 as usize;
@@ -478,7 +490,10 @@ pub fn connect_octree(world: &mut World) -> Result {
     vertices.extend(new_vertices);
     world.resource_mut::<VertexCount>().0 = vertices.len() as u32;
     tets.par_sort_unstable_by_key(|t| t.0);
-    let (elements, regions) = tets.into_iter().unzip();
+    // The regions first, then the elements in the tets' own buffer: one copy of the list.
+    let regions: Vec<Region> = tets.iter().map(|t| t.1).collect();
+    let mut elements: Vec<[u32; 4]> = tets.into_iter().map(|t| t.0).collect();
+    elements.shrink_to_fit();
     world.insert_resource(MeshOutput(TetMesh {
         vertices,
         elements,

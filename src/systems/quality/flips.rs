@@ -29,11 +29,17 @@ struct Proposal {
     new: SmallVec<[([u32; 4], Region); 10]>,
 }
 
-/// The mesh with its vertex -> tets stars, where tets are removed by marking.
+/// The mesh with its vertex -> tets stars, where tets are removed by marking. The stars of the
+/// tets there at the start are compressed rows ([`stars`](crate::systems::quality::stars));
+/// tets added by flips go to a short list per vertex (`added_at` gives its slot): one small
+/// vector per vertex was 100 bytes a vertex and the quality stage's largest table.
 struct FlipMesh<'a> {
     mesh: &'a mut TetMesh,
     alive: Vec<bool>,
-    stars: Vec<SmallVec<[u32; 24]>>,
+    offsets: Vec<u32>,
+    items: Vec<u32>,
+    added_at: Vec<u32>,
+    added: Vec<SmallVec<[u32; 6]>>,
 }
 
 impl FlipMesh<'_> {
@@ -49,13 +55,14 @@ impl FlipMesh<'_> {
     /// Live tets containing all of `vertices`, ascending (every star is: tets are added with
     /// growing numbers), so the shortest star of the vertices gives the same list.
     fn tets_with(&self, vertices: &[u32]) -> SmallVec<[u32; 8]> {
-        let shortest = vertices
+        let (first, then) = vertices
             .iter()
-            .map(|&v| &self.stars[v as usize])
-            .min_by_key(|star| star.len())
+            .map(|&v| self.star(v))
+            .min_by_key(|(first, then)| first.len() + then.len())
             .expect("a face or edge has vertices");
-        shortest
+        first
             .iter()
+            .chain(then)
             .copied()
             .filter(|&e| {
                 self.alive[e as usize] && {
@@ -84,9 +91,25 @@ impl FlipMesh<'_> {
         self.mesh.regions.push(region);
         self.alive.push(true);
         for v in t {
-            self.stars[v as usize].push(e);
+            let slot = &mut self.added_at[v as usize];
+            if *slot == u32::MAX {
+                *slot = self.added.len() as u32;
+                self.added.push(SmallVec::new());
+            }
+            self.added[*slot as usize].push(e);
         }
         e
+    }
+
+    /// The tets around `v`, ascending: those of the start, then those added.
+    fn star(&self, v: u32) -> (&[u32], &[u32]) {
+        let v = v as usize;
+        let first = &self.items[self.offsets[v] as usize..self.offsets[v + 1] as usize];
+        let then = match self.added_at[v] {
+            u32::MAX => &[][..],
+            slot => &self.added[slot as usize][..],
+        };
+        (first, then)
     }
 }
 
@@ -515,14 +538,17 @@ pub fn flip_listed(
         known == 2
     };
     let on_surface: &OnSurface = &on_surface;
-    let mut stars: Vec<SmallVec<[u32; 24]>> = vec![SmallVec::new(); mesh.vertices.len()];
-    for (i, t) in mesh.elements.iter().enumerate() {
-        for &v in t {
-            stars[v as usize].push(i as u32);
-        }
-    }
+    let (offsets, items) = crate::systems::quality::stars(mesh);
     let alive = vec![true; mesh.elements.len()];
-    let mut fm = FlipMesh { mesh, alive, stars };
+    let added_at = vec![u32::MAX; mesh.vertices.len()];
+    let mut fm = FlipMesh {
+        mesh,
+        alive,
+        offsets,
+        items,
+        added_at,
+        added: Vec::new(),
+    };
     let mut flips = 0;
     // Positions do not change here, so a tet's score never does: after the first scan only
     // the new bad tets and the old ones next to a change can need a flip.

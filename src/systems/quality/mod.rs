@@ -420,45 +420,62 @@ fn improve_part<const N: usize>(
     mobility: &[Mobility],
     improve: &mut impl FnMut(&mut Mesh<N>, &[Mobility]) -> (usize, usize),
 ) -> (usize, usize) {
+    // The part is copied out and the rest compacted in place, so that the mesh is held once
+    // (not whole, part and rest) while `improve` builds its tables.
+    let selected = select.iter().filter(|&&s| s).count();
     let mut part = Mesh::<N> {
         vertices: std::mem::take(&mut mesh.vertices),
+        elements: Vec::with_capacity(selected),
+        regions: Vec::with_capacity(selected),
         ..Mesh::default()
     };
-    let (mut rest, mut rest_regions) = (Vec::new(), Vec::new());
-    for ((e, r), &s) in mesh.elements.iter().zip(&mesh.regions).zip(select) {
-        if s {
-            part.elements.push(*e);
-            part.regions.push(*r);
-        } else {
-            rest.push(*e);
-            rest_regions.push(*r);
-        }
+    for ((e, r), _) in mesh
+        .elements
+        .iter()
+        .zip(&mesh.regions)
+        .zip(select)
+        .filter(|(_, s)| **s)
+    {
+        part.elements.push(*e);
+        part.regions.push(*r);
     }
+    let mut keep = select.iter();
+    mesh.elements
+        .retain(|_| !keep.next().expect("one flag per element"));
+    let mut keep = select.iter();
+    mesh.regions
+        .retain(|_| !keep.next().expect("one flag per element"));
+    mesh.elements.shrink_to_fit();
+    mesh.regions.shrink_to_fit();
     let counts = if part.elements.is_empty() {
         (0, 0)
     } else {
         improve(&mut part, mobility)
     };
     mesh.vertices = part.vertices;
-    if part.elements.len() == mesh.elements.len() - rest.len() {
+    if part.elements.len() == selected {
         // As many elements as before (2D flips, moves): back in their places, so a pass that
-        // changes nothing leaves the mesh as it was.
-        let mut changed = part.elements.iter().zip(&part.regions);
-        for ((e, r), _) in mesh
-            .elements
-            .iter_mut()
-            .zip(mesh.regions.iter_mut())
-            .zip(select)
-            .filter(|(_, s)| **s)
-        {
-            let (new, region) = changed.next().expect("as many as selected");
-            (*e, *r) = (*new, *region);
+        // changes nothing leaves the mesh as it was. Filled from the back, where the slot
+        // written is never before the rest element still to move.
+        let rest = mesh.elements.len();
+        let total = rest + selected;
+        mesh.elements.resize(total, [0; N]);
+        mesh.regions.resize(total, crate::mesh::Region::Interior);
+        let (mut r, mut p) = (rest, selected);
+        for i in (0..total).rev() {
+            if select[i] {
+                p -= 1;
+                mesh.elements[i] = part.elements[p];
+                mesh.regions[i] = part.regions[p];
+            } else {
+                r -= 1;
+                mesh.elements[i] = mesh.elements[r];
+                mesh.regions[i] = mesh.regions[r];
+            }
         }
     } else {
-        rest.append(&mut part.elements);
-        rest_regions.append(&mut part.regions);
-        mesh.elements = rest;
-        mesh.regions = rest_regions;
+        mesh.elements.append(&mut part.elements);
+        mesh.regions.append(&mut part.regions);
     }
     counts
 }
