@@ -180,6 +180,35 @@ fn cells_of_minimizers(world: &mut World, mut bad: Vec<u32>) -> Vec<CellKey> {
 
 /// Runs with repair and packs the selected region(s) with timings and the quality outcome.
 pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Result<MeshResult<N>> {
+    let mut result = selected::<N>(pipeline, options)?;
+    find_boundary(&mut result);
+    Ok(result)
+}
+
+/// [`run`] on a pipeline no one looks at afterwards: its world (cells, grid points,
+/// minimizers: a third of the heap at the bunny's level 7) goes before the boundary search
+/// allocates its face table, which was the peak of the run.
+pub fn run_owned<const N: usize>(
+    mut pipeline: Pipeline,
+    options: &Options,
+) -> Result<MeshResult<N>> {
+    let mut result = selected::<N>(&mut pipeline, options)?;
+    drop(pipeline);
+    find_boundary(&mut result);
+    Ok(result)
+}
+
+/// The interface and box facets of the result's mesh.
+fn find_boundary<const N: usize>(result: &mut MeshResult<N>) {
+    let (lo, hi) = result.root_box;
+    let eps = 1e-9 * (hi - lo).length();
+    result
+        .mesh
+        .find_boundary(result.root_box, eps, result.boundary.as_ref());
+}
+
+/// [`run`] up to the boundary search.
+fn selected<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Result<MeshResult<N>> {
     let rounds = if N == 3 {
         REPAIR_ROUNDS_2D
     } else {
@@ -204,7 +233,7 @@ pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Result
         (None, RegionMode::Nested) => Some(Materials::nested(&whole, boundary.as_ref())),
         (None, RegionMode::Parity) => None,
     };
-    let mut mesh = match materials {
+    let mesh = match materials {
         None => whole.filter(|r| region.keeps(r)),
         Some(materials) => {
             // The selection goes by material: the interior is every region some input
@@ -231,8 +260,6 @@ pub fn run<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Result
     };
     // The selection is a copy: the whole mesh goes before the boundary search allocates.
     drop(whole);
-    let eps = 1e-9 * (root_box.1 - root_box.0).length();
-    mesh.find_boundary(root_box, eps, boundary.as_ref());
     Ok(MeshResult {
         mesh,
         boundary,

@@ -89,6 +89,5 @@ pub fn mesh_surface_unchecked(surface: Surface, options: &Options) -> Result<Mes
     options.validate()?;
     options.check_min_level(3)?;
     let solid = solid_with(&surface, options.inside)?;
-    let mut pipeline = pipeline(solid, options)?;
-    crate::mesher::run::<4>(&mut pipeline, options)
+    crate::mesher::run_owned::<4>(pipeline(solid, options)?, options)
 }

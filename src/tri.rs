@@ -150,8 +150,7 @@ const RETRY_GROWTHS: [f64; 2] = [0.0371, 0.0713];
 /// the retries with a shifted root box (two growths of a few percent) also failed.
 pub fn mesh_curve_unchecked(curve: Curve, options: &Options) -> Result<MeshResult<3>> {
     let once = |options: &Options| {
-        let mut pipeline = pipeline(curve.clone(), options)?;
-        crate::mesher::run::<3>(&mut pipeline, options)
+        crate::mesher::run_owned::<3>(pipeline(curve.clone(), options)?, options)
     };
     let first = once(options)?;
     if options.bbox.is_some() || first.check().is_valid() {

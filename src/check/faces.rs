@@ -1,7 +1,7 @@
 //! Face keys, orientations and the sorted-group scans behind conformity and boundary checks.
 
 use std::ops::Range;
-use std::sync::atomic::{AtomicU32, AtomicU64, AtomicUsize, Ordering::Relaxed};
+use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering::Relaxed};
 
 use rayon::prelude::*;
 
@@ -204,10 +204,9 @@ pub(super) fn scan_faces<const N: usize>(mesh: &Mesh<N>) -> FaceScan {
         *end.get_mut() = total;
         total += size;
     }
-    let others: Vec<AtomicU64> = (0..total)
-        .into_par_iter()
-        .map(|_| AtomicU64::new(0))
-        .collect();
+    // Only the face's element and local index are kept per face (4 bytes, not 12): its key is
+    // recomputed bucket by bucket, since this table was the peak of a whole 3D run (the
+    // repair's pinch test).
     let payloads: Vec<AtomicU32> = (0..total)
         .into_par_iter()
         .map(|_| AtomicU32::new(0))
@@ -226,7 +225,6 @@ pub(super) fn scan_faces<const N: usize>(mesh: &Mesh<N>) -> FaceScan {
                     slot += 1;
                     slot - 1
                 };
-                others[slot].store(others_of(element, i), Relaxed);
                 payloads[slot].store(((e << 2) | i) as u32, Relaxed);
             }
         });
@@ -281,9 +279,11 @@ pub(super) fn scan_faces<const N: usize>(mesh: &Mesh<N>) -> FaceScan {
             for end in &ends[first..(first + VERTICES_PER_TASK).min(nv)] {
                 let end = end.load(Relaxed);
                 bucket.clear();
-                bucket.extend(
-                    (start..end).map(|s| (others[s].load(Relaxed), payloads[s].load(Relaxed))),
-                );
+                bucket.extend((start..end).map(|s| {
+                    let payload = payloads[s].load(Relaxed);
+                    let element = &elements[(payload >> 2) as usize];
+                    (others_of(element, (payload & 3) as usize), payload)
+                }));
                 start = end;
                 bucket.sort_unstable();
                 let mut i = 0;
