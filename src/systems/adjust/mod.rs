@@ -402,3 +402,32 @@ pub fn contract(world: &mut World) -> Result<(), String> {
     }
     numbering(world, false)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::components::CellKey;
+
+    /// Corners, edge midpoints and face centres (3D), side midpoints (2D): distinct points on
+    /// the cell's boundary, never its centre.
+    #[test]
+    fn half_grid_points_lie_on_the_boundary() {
+        let cell = CellKey::ROOT.children(3).nth(3).unwrap();
+        for (dim, count) in [(2, 8), (3, 26)] {
+            let mut points: Vec<GridKey> = half_grid_points(cell, dim).collect();
+            assert_eq!(points.len(), count);
+            points.sort_unstable();
+            points.dedup();
+            assert_eq!(points.len(), count);
+            let (o, s) = (cell.origin, cell.size());
+            for p in points {
+                let c = p.coords();
+                assert!(cell.contains_point(c, dim));
+                assert!(
+                    (0..dim).any(|a| c[a] == o[a] || c[a] == o[a] + s),
+                    "{c:?} is inside the cell"
+                );
+            }
+        }
+    }
+}

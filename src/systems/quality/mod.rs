@@ -484,3 +484,89 @@ fn improve_part<const N: usize>(
 pub fn contract(world: &mut World) -> Result<(), String> {
     super::connect::contract(world)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{Region, TriMesh};
+
+    /// Six triangles (as index triples; improve_part never looks at positions), alternately
+    /// interior and exterior.
+    fn strip() -> TriMesh {
+        TriMesh {
+            vertices: vec![DVec3::ZERO; 8],
+            elements: (0..6).map(|k| [k, k + 1, k + 2]).collect(),
+            regions: (0..6)
+                .map(|k| {
+                    if k % 2 == 0 {
+                        Region::Interior
+                    } else {
+                        Region::Exterior
+                    }
+                })
+                .collect(),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_part_of_as_many_elements_goes_back_in_place() {
+        let mut mesh = strip();
+        let select: Vec<bool> = mesh
+            .regions
+            .iter()
+            .map(|&r| r == Region::Exterior)
+            .collect();
+        let seen = improve_part(
+            &mut mesh,
+            &select,
+            &[],
+            &mut |part: &mut TriMesh, _: &[Mobility]| {
+                assert_eq!(part.elements, [[1, 2, 3], [3, 4, 5], [5, 6, 7]]);
+                for e in &mut part.elements {
+                    e.swap(0, 1);
+                }
+                (part.elements.len(), 0)
+            },
+        );
+        assert_eq!(seen, (3, 0));
+        let expected: Vec<[u32; 3]> = (0..6)
+            .map(|k| {
+                if k % 2 == 1 {
+                    [k + 1, k, k + 2]
+                } else {
+                    [k, k + 1, k + 2]
+                }
+            })
+            .collect();
+        assert_eq!(mesh.elements, expected);
+        assert_eq!(mesh.regions, strip().regions);
+        assert_eq!(mesh.vertices.len(), 8);
+    }
+
+    #[test]
+    fn a_part_that_changed_its_count_follows_the_rest() {
+        let mut mesh = strip();
+        let select: Vec<bool> = mesh
+            .regions
+            .iter()
+            .map(|&r| r == Region::Interior)
+            .collect();
+        improve_part(
+            &mut mesh,
+            &select,
+            &[],
+            &mut |part: &mut TriMesh, _: &[Mobility]| {
+                part.elements.pop();
+                part.regions.pop();
+                (0, 1)
+            },
+        );
+        assert_eq!(
+            mesh.elements,
+            [[1, 2, 3], [3, 4, 5], [5, 6, 7], [0, 1, 2], [2, 3, 4]]
+        );
+        let tags: Vec<u32> = mesh.regions.iter().map(|r| r.tag()).collect();
+        assert_eq!(tags, [2, 2, 2, 1, 1]);
+    }
+}
