@@ -51,6 +51,8 @@ pub enum Rule {
     SignChangeTet,
     /// Cones over a face split through a point on the surface.
     FaceSplit,
+    /// A face triangulated by its own corners, each triangle coned to both cells' minimizers.
+    FaceTriangulated,
     /// Cones from an extra minimizer.
     ExtraCone,
     /// Filler tets (m, m', e) between a cell's two minimizers.
@@ -61,7 +63,7 @@ pub enum Rule {
 
 impl Rule {
     /// Every rule, in table order.
-    pub const ALL: [Rule; 11] = [
+    pub const ALL: [Rule; 12] = [
         Rule::Ring4,
         Rule::Ring3,
         Rule::Ring4NearSurface,
@@ -70,6 +72,7 @@ impl Rule {
         Rule::SignChangePyramid,
         Rule::SignChangeTet,
         Rule::FaceSplit,
+        Rule::FaceTriangulated,
         Rule::ExtraCone,
         Rule::Filler,
         Rule::Other,
@@ -86,6 +89,7 @@ impl Rule {
             Rule::SignChangePyramid => "sign-change pyramid (4 cells)",
             Rule::SignChangeTet => "sign-change tet (3 cells)",
             Rule::FaceSplit => "face split",
+            Rule::FaceTriangulated => "face triangulated",
             Rule::ExtraCone => "extra-minimizer cone",
             Rule::Filler => "filler (m, m', e)",
             Rule::Other => "other",
@@ -462,6 +466,8 @@ fn classify(world: &mut World, cut: Cut, plane: Option<Plane>) -> Outcome {
             } else {
                 Rule::SignChangePyramid
             }
+        } else if grid.len() == 3 {
+            Rule::FaceTriangulated
         } else {
             Rule::Other
         };

@@ -18,7 +18,7 @@ fn construction(shape: Shape, level: u8) -> MeshCheck {
         quality: false,
         ..Options::tet()
     };
-    let solid = dcmesh::tet::solid_from_surface(&shape.surface()).unwrap();
+    let solid = dcmesh::tet::solid_from_surface(&shape.surface_for_level(level)).unwrap();
     let mut pipeline = dcmesh::tet::pipeline(solid, &options).unwrap();
     pipeline.run().expect("the stages run");
     let root = pipeline
@@ -70,9 +70,11 @@ fn measure() {
     }
 }
 
-/// The fallback bound for the construction alone: above the paper's minimum widened by
-/// 2.5° and below the 154.3° maximum the construction reached before the face split.
-const CONSTRUCTION_BOUND: (f64, f64) = (9.54, 154.3);
+/// The bound the construction alone keeps on these shapes at levels 4-7: the paper's minimum
+/// widened by 2.5°, and 137° (measured up to 135.85°, torus level 7; the 131.75° holds
+/// at level 4 and for the sphere up to level 6, docs/design.md). Before the fan and the
+/// mixed-face split: 154.3°.
+const CONSTRUCTION_BOUND: (f64, f64) = (9.54, 137.0);
 
 fn assert_construction(shape: Shape, level: u8) {
     let c = construction(shape, level);
@@ -86,7 +88,7 @@ fn assert_construction(shape: Shape, level: u8) {
     );
 }
 
-/// Valid without a repair round, within the fallback bound (levels 4 and 5; 6 and 7 below).
+/// Valid without a repair round, within the bound (levels 4 and 5; 6 and 7 below).
 #[test]
 fn smooth_shapes_are_valid_without_repair_at_levels_4_and_5() {
     for shape in [Shape::Sphere, Shape::Ellipsoid, Shape::Torus] {
@@ -96,8 +98,8 @@ fn smooth_shapes_are_valid_without_repair_at_levels_4_and_5() {
     }
 }
 
+/// Level 6 (about 6 s of CPU): the shapes one subdivision finer than at levels 4-5.
 #[test]
-#[ignore = "level 6: about a minute; valid, sphere (21.86°, 135.15°)"]
 fn smooth_shapes_are_valid_without_repair_at_level_6() {
     for shape in [Shape::Sphere, Shape::Ellipsoid, Shape::Torus] {
         assert_construction(shape, 6);
@@ -105,7 +107,7 @@ fn smooth_shapes_are_valid_without_repair_at_level_6() {
 }
 
 #[test]
-#[ignore = "level 7: valid, but the sphere reaches (3.92°, 173.54°), outside the bound"]
+#[ignore = "level 7: 3.4M tets, 13 s of CPU; valid, (22.69°, 135.85°)"]
 fn smooth_shapes_are_valid_without_repair_at_level_7() {
     for shape in [Shape::Sphere, Shape::Ellipsoid, Shape::Torus] {
         assert_construction(shape, 7);

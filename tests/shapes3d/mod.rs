@@ -2,7 +2,8 @@
 //! analytic volumes. Shared by `tests/mesh3d.rs` and `tests/cli3d.rs` (`mod shapes3d;`).
 //!
 //! Every shape is faceted finer than the cells it is meshed with (icosphere subdivision 5:
-//! 20,480 triangles with edges of about 0.03 radius; the cells at level 5 are about 0.1).
+//! 20,480 triangles with edges of about 0.03 radius; the cells at level 5 are about 0.1;
+//! `Shape::surface_for_level` subdivides once more for levels 6 and up).
 
 #![allow(dead_code)]
 
@@ -91,6 +92,24 @@ impl Shape {
         }
     }
 
+    /// The surface faceted finer than the cells of `level`: from level 6 on, the sphere,
+    /// ellipsoid and torus of `surface` have facets as large as the cells (level 7 cells of
+    /// the sphere are 0.016, its edges 0.03), so they get one subdivision more (4× the
+    /// triangles) and stay smooth at cell scale.
+    pub fn surface_for_level(self, level: u8) -> Surface {
+        let subdivisions = if level >= 6 {
+            SUBDIVISIONS + 1
+        } else {
+            SUBDIVISIONS
+        };
+        match self {
+            Shape::Sphere => sphere_with(subdivisions),
+            Shape::Ellipsoid => ellipsoid_with(subdivisions),
+            Shape::Torus => torus_with(subdivisions),
+            _ => self.surface(),
+        }
+    }
+
     /// Volume of the exact (smooth) solid.
     pub fn analytic_volume(self) -> f64 {
         let ball = |r: f64| 4.0 / 3.0 * PI * r * r * r;
@@ -160,18 +179,32 @@ pub fn cuboid() -> Surface {
 
 /// Unit sphere, 20,480 triangles.
 pub fn sphere() -> Surface {
-    shapes::icosphere(SUBDIVISIONS, DVec3::ZERO, 1.0)
+    sphere_with(SUBDIVISIONS)
+}
+
+fn sphere_with(subdivisions: u32) -> Surface {
+    shapes::icosphere(subdivisions, DVec3::ZERO, 1.0)
 }
 
 /// Torus R = 1, r = 0.35: 256 × 96 quads (chords 0.033 around the axis, 0.023 around the
 /// tube), each split in two.
 pub fn torus() -> Surface {
-    shapes::torus(TORUS_R, TORUS_MINOR, 256, 96)
+    torus_with(SUBDIVISIONS)
+}
+
+/// The torus with as many quads as an icosphere of `subdivisions` has triangles, about.
+fn torus_with(subdivisions: u32) -> Surface {
+    let k = 1 << (subdivisions - SUBDIVISIONS);
+    shapes::torus(TORUS_R, TORUS_MINOR, 256 * k, 96 * k)
 }
 
 /// An icosphere scaled to semi-axes (2, 1, 0.6).
 pub fn ellipsoid() -> Surface {
-    let mut s = shapes::icosphere(SUBDIVISIONS, DVec3::ZERO, 1.0);
+    ellipsoid_with(SUBDIVISIONS)
+}
+
+fn ellipsoid_with(subdivisions: u32) -> Surface {
+    let mut s = shapes::icosphere(subdivisions, DVec3::ZERO, 1.0);
     for v in &mut s.vertices {
         *v *= DVec3::new(2.0, 1.0, 0.6);
     }

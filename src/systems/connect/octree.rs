@@ -28,7 +28,7 @@ use crate::resources::{CellIndex, Domain, InputBoundary, MeshOutput, VertexCount
 use crate::systems::minimize::CellClass;
 use crate::systems::{GridSample, GridView};
 
-use crate::geometry::angles::{dihedral_score, orient3};
+use crate::geometry::angles::{dihedral_extremes, dihedral_score, orient3};
 use crate::systems::octree::{
     Side, across_face, edge_quadrants, face_centre, face_polygon, side_across_segment,
 };
@@ -170,25 +170,7 @@ pub(crate) fn one_region_face(
         // Candidates: the centroid of the adjusted face, its unadjusted centre, and where the
         // line between the apexes crosses the face's plane, kept within the face (a centroid
         // among snapped points can lie on the surface with both apexes, making flat tets).
-        let lo = polygon
-            .iter()
-            .map(|s| s.reference)
-            .fold(DVec3::INFINITY, DVec3::min);
-        let hi = polygon
-            .iter()
-            .map(|s| s.reference)
-            .fold(DVec3::NEG_INFINITY, DVec3::max);
-        let (from, to) = (apex.at[axis], other.at[axis]);
-        let plane = reference[axis];
-        let crossing = if (from - plane) * (to - plane) < 0.0 {
-            let t = (plane - from) / (to - from);
-            let margin = (hi - lo) * 0.15;
-            let mut x = (apex.at + (other.at - apex.at) * t).clamp(lo + margin, hi - margin);
-            x[axis] = plane;
-            x
-        } else {
-            reference
-        };
+        let crossing = crossing(polygon, axis, apex, other);
         let split = |at: DVec3| {
             let f = Vtx { id, at, reference };
             (0..n).flat_map(move |k| {
@@ -203,11 +185,199 @@ pub(crate) fn one_region_face(
                 best = Some((score, at));
             }
         }
+        // The face triangulated by its own corners, each triangle coned to both apexes: where
+        // the apexes' line crosses the face next to a segment, every tet around that line is
+        // wide there (136° on the ellipsoid at level 4), and a split point on the face only
+        // moves the wide angle to the point's own edge to an apex.
+        let fan = (0..n)
+            .filter_map(|root| triangulated(polygon, root, apex, other))
+            .map(|tets| (worst_score(tets.iter().copied()), tets))
+            .max_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((score, tets)) = fan
+            && score > best.map_or(before, |b| b.0)
+        {
+            return (tets, None);
+        }
         if let Some((_, at)) = best {
             return (split(at).collect(), Some(at));
         }
     }
     ((0..n).map(whole).collect(), None)
+}
+
+/// The unadjusted box of a face polygon.
+fn face_box(polygon: &[Vtx]) -> (DVec3, DVec3) {
+    polygon
+        .iter()
+        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), s| {
+            (lo.min(s.reference), hi.max(s.reference))
+        })
+}
+
+/// Where the line between the apexes crosses the face's plane, kept 15% of the side inside the
+/// face; the face's unadjusted centre when the line does not cross it.
+fn crossing(polygon: &[Vtx], axis: usize, apex: Vtx, other: Vtx) -> DVec3 {
+    let (lo, hi) = face_box(polygon);
+    let centre = (lo + hi) * 0.5;
+    let (from, to) = (apex.at[axis], other.at[axis]);
+    let plane = centre[axis];
+    if (from - plane) * (to - plane) < 0.0 {
+        let t = (plane - from) / (to - from);
+        let margin = (hi - lo) * 0.15;
+        let mut x = (apex.at + (other.at - apex.at) * t).clamp(lo + margin, hi - margin);
+        x[axis] = plane;
+        x
+    } else {
+        centre
+    }
+}
+
+/// A face between two boundary cells that carries a sign-change segment may be split at a
+/// point f on the surface when a tet (p, q, m_i, m_j) of its other segments leaves the range:
+/// those become (p, q, f, m_i) and (p, q, f, m_j) ([`mixed_face_tets`]), and f joins the ring
+/// of each sign-change segment between m_i and m_j (the same pyramids from both ends, so the
+/// regions still meet on the surface only). Beside a snapped corner the line m_i m_j crosses
+/// the face next to the segment from that corner to a pushed one, and every tet around that
+/// line is wide there (136°-140° on the ellipsoid and torus at levels 4-6); no point on the
+/// line helps, since the pyramids' side (p, m_i, m_j) fixes it. f is the best of the surface
+/// points nearest to a few points of the face. Returns f and how much the worst score of the
+/// face's tets and the changed pyramids (`rings`, computed only then) rises, when it does.
+/// Connect keeps at most one split per sign-change edge, so that score is exact.
+fn mixed_face_split(
+    polygon: &[Vtx],
+    regions: &[Option<Region>],
+    (axis, apex, other): (usize, Vtx, Vtx),
+    rings: impl FnOnce() -> Option<SmallVec<[Ring; 2]>>,
+    boundary: &dyn crate::geometry::Boundary,
+) -> Option<(f64, DVec3)> {
+    let n = polygon.len();
+    let faces = worst_score(
+        (0..n)
+            .filter(|&k| regions[k].is_some())
+            .map(|k| [polygon[k], polygon[(k + 1) % n], apex, other]),
+    );
+    if faces >= 0.0 {
+        return None;
+    }
+    let rings = rings()?;
+    let before = rings.iter().map(|r| r.best_fan().1).fold(faces, f64::min);
+    let smallest_before = rings
+        .iter()
+        .map(|r| smallest_angle(r.tets(&r.best_fan().0)))
+        .fold(
+            smallest_angle(
+                (0..n)
+                    .filter(|&k| regions[k].is_some())
+                    .map(|k| oriented([polygon[k], polygon[(k + 1) % n], apex, other])),
+            ),
+            f64::min,
+        );
+    let (lo, hi) = face_box(polygon);
+    let reference = (lo + hi) * 0.5;
+    let side = hi - lo;
+    let inside = |x: DVec3| {
+        (0..3).all(|a| {
+            if a == axis {
+                (x[a] - reference[a]).abs() < 0.25 * side.max_element()
+            } else {
+                x[a] > lo[a] + 0.05 * side[a] && x[a] < hi[a] - 0.05 * side[a]
+            }
+        })
+    };
+    // Seeds: the crossing, the centre, halfway to each corner, and halfway and three
+    // quarters of the way to each side's midpoint.
+    let middle = |k: usize| (polygon[k].reference + polygon[(k + 1) % n].reference) * 0.5;
+    let seeds = [crossing(polygon, axis, apex, other), reference]
+        .into_iter()
+        .chain(polygon.iter().map(|c| (c.reference + reference) * 0.5))
+        .chain((0..n).flat_map(|k| [0.5, 0.75].map(|t| reference + (middle(k) - reference) * t)));
+    let mut best: Option<(f64, DVec3)> = None;
+    for seed in seeds {
+        let at = boundary.closest(seed).point;
+        if !inside(at) {
+            continue;
+        }
+        let tets = mixed_face_tets(polygon, regions, apex, other, 0, at);
+        let mut score = worst_score(tets.iter().map(|(t, _)| *t));
+        let mut smallest = smallest_angle(tets.iter().map(|(t, _)| oriented(*t)));
+        for ring in &rings {
+            let mut ring = Ring {
+                base: ring.base.clone(),
+                ends: ring.ends,
+            };
+            if !ring.insert(apex.id, other.id, tets[0].0[2]) {
+                return None;
+            }
+            let (triangles, s) = ring.best_fan();
+            score = score.min(s);
+            smallest = smallest.min(smallest_angle(ring.tets(&triangles)));
+        }
+        if score > best.map_or(before, |b| b.0) && smallest >= smallest_before.min(SPLIT_FLOOR) {
+            best = Some((score, at));
+        }
+    }
+    best.map(|(score, at)| (score - before, at))
+}
+
+/// A mixed face's split may make a smaller angle than the tets it replaces, but not below this
+/// (degrees): scored by the worst score alone, it traded a 130° tet for a 24.0° one on the
+/// sphere at level 5, below the 24.9° minimum the construction had there.
+const SPLIT_FLOOR: f64 = 25.0;
+
+/// The smallest dihedral angle of the tets, as ordered; 0 when one is inverted.
+fn smallest_angle(tets: impl Iterator<Item = [Vtx; 4]>) -> f64 {
+    tets.map(|v| dihedral_extremes(v[0].at, v[1].at, v[2].at, v[3].at).map_or(0.0, |e| e.0))
+        .fold(180.0, f64::min)
+}
+
+/// The tets of a mixed face split at `at` (numbered `id`), with their regions: the cones over
+/// each segment that has a region from f to both apexes, f third.
+fn mixed_face_tets(
+    polygon: &[Vtx],
+    regions: &[Option<Region>],
+    apex: Vtx,
+    other: Vtx,
+    id: u32,
+    at: DVec3,
+) -> SmallVec<[([Vtx; 4], Region); 16]> {
+    let n = polygon.len();
+    let (lo, hi) = face_box(polygon);
+    let f = Vtx {
+        id,
+        at,
+        reference: (lo + hi) * 0.5,
+    };
+    (0..n)
+        .filter_map(|k| regions[k].map(|r| (k, r)))
+        .flat_map(|(k, r)| {
+            let (p, q) = (polygon[k], polygon[(k + 1) % n]);
+            [([p, q, f, apex], r), ([p, q, f, other], r)]
+        })
+        .collect()
+}
+
+/// The fan of face triangles from corner `root`, each coned to both apexes; `None` when a
+/// triangle is flat on the unadjusted grid (three corners on one side of the face, where
+/// finer cells put a corner mid-side), since its tets could not be oriented.
+fn triangulated(
+    polygon: &[Vtx],
+    root: usize,
+    apex: Vtx,
+    other: Vtx,
+) -> Option<SmallVec<[[Vtx; 4]; 16]>> {
+    let n = polygon.len();
+    let r = polygon[root];
+    let mut tets = SmallVec::new();
+    for i in 1..n - 1 {
+        let (p, q) = (polygon[(root + i) % n], polygon[(root + i + 1) % n]);
+        let normal = (p.reference - r.reference).cross(q.reference - r.reference);
+        if normal.length_squared() == 0.0 {
+            return None;
+        }
+        tets.push([r, p, q, apex]);
+        tets.push([r, p, q, other]);
+    }
+    Some(tets)
 }
 
 /// Appends the tet with its vertices ordered so that the reference tet is positive.
@@ -222,13 +392,20 @@ struct CellOutput {
     tets: Vec<([u32; 4], Region)>,
     new_vertices: Vec<DVec3>,
     sign_change_edges: Vec<(GridKey, GridKey)>,
+    /// Mixed faces split at a point on the surface: the face's two minimizers and the point.
+    surface_splits: Vec<((u32, u32), u32)>,
+    /// Mixed faces that would gain from a split (the planning pass).
+    candidates: Vec<Candidate>,
 }
 
 impl CellOutput {
     /// `self` followed by `next` (cells in order): the per-cell lists go into one as they are
     /// made instead of all being kept until a merged copy exists beside them.
     fn append(mut self, next: CellOutput) -> CellOutput {
-        if self.tets.is_empty() && self.new_vertices.is_empty() && self.sign_change_edges.is_empty()
+        if self.tets.is_empty()
+            && self.new_vertices.is_empty()
+            && self.sign_change_edges.is_empty()
+            && self.candidates.is_empty()
         {
             return next;
         }
@@ -238,12 +415,45 @@ impl CellOutput {
                 .iter()
                 .map(|&(t, r)| (t.map(|v| if v & NEW != 0 { v + shift } else { v }), r)),
         );
+        self.surface_splits.extend(
+            next.surface_splits
+                .iter()
+                .map(|&(pair, v)| (pair, v + shift)),
+        );
         self.new_vertices.extend_from_slice(&next.new_vertices);
         self.sign_change_edges
             .extend_from_slice(&next.sign_change_edges);
+        self.candidates.extend(next.candidates);
         self
     }
 }
+
+/// A mixed face that gains from a split at `at` ([`mixed_face_split`]), named by its two
+/// minimizers, with the sign-change edges whose pyramids the split changes.
+struct Candidate {
+    gain: f64,
+    pair: (u32, u32),
+    at: DVec3,
+    edges: SmallVec<[(GridKey, GridKey); 2]>,
+}
+
+/// The candidates kept: by gain, each only if no kept one changes a pyramid it changes.
+fn kept_splits(mut candidates: Vec<Candidate>) -> rustc_hash::FxHashMap<(u32, u32), DVec3> {
+    candidates.sort_by(|a, b| b.gain.total_cmp(&a.gain).then(a.pair.cmp(&b.pair)));
+    let mut taken = rustc_hash::FxHashSet::default();
+    let mut kept = rustc_hash::FxHashMap::default();
+    for c in candidates {
+        if c.edges.iter().all(|e| !taken.contains(e)) {
+            taken.extend(c.edges.iter().copied());
+            kept.insert(c.pair, c.at);
+        }
+    }
+    kept
+}
+
+/// Planning rounds for the splits of mixed faces: a sign-change edge whose ring has two faces
+/// to split gets one per round.
+const SPLIT_ROUNDS: usize = 3;
 
 /// Marks ids of new vertices: the high bit, replaced by the global number at the end.
 const NEW: u32 = 1 << 31;
@@ -279,13 +489,19 @@ pub fn connect_octree(world: &mut World) -> Result {
             })
             .collect();
         let class_of = |key: CellKey| classes[&key];
-        let outputs: CellOutput = cells
-            .par_iter()
-            .map(|&(cell, minimizers, extra_sides)| {
+        // Planning passes over boundary cells choose the splits of mixed faces (`planning`),
+        // each keeping at most one new split per sign-change edge, scored with the splits
+        // kept before; then one pass over every cell builds the tets.
+        let per_cell =
+            |&(cell, minimizers, extra_sides): &(&Cell, &CellMinimizers, Option<&ExtraSides>),
+             planning: bool,
+             accepted: &rustc_hash::FxHashMap<(u32, u32), DVec3>| {
                 let mut out = CellOutput {
                     tets: Vec::new(),
                     new_vertices: Vec::new(),
                     sign_change_edges: Vec::new(),
+                    surface_splits: Vec::new(),
+                    candidates: Vec::new(),
                 };
                 let (m, m_id) = minimizer(minimizers.primary);
                 let me = Vtx {
@@ -446,6 +662,66 @@ pub fn connect_octree(world: &mut World) -> Result {
                         }
                         continue;
                     }
+                    let corners: SmallVec<[Vtx; 8]> = polygon.iter().map(vtx).collect();
+                    let pair = (apex.id.min(other.id), apex.id.max(other.id));
+                    let split = accepted.get(&pair).copied();
+                    // The rings of the face's sign-change segments with the points of the
+                    // splits kept so far (numbered apart: only the new one's place matters).
+                    let rings = || {
+                        (0..n)
+                            .filter(|&k| regions[k].is_none())
+                            .map(|k| {
+                                let (a, b) = (polygon[k].key, polygon[(k + 1) % n].key);
+                                let mut ring = sign_change_ring(
+                                    &grid,
+                                    index,
+                                    &domain,
+                                    world,
+                                    a.min(b),
+                                    a.max(b),
+                                )?;
+                                ring.add_splits(|p| accepted.get(&p).map(|&at| (u32::MAX, at)));
+                                Some(ring)
+                            })
+                            .collect()
+                    };
+                    match (planning, split) {
+                        (true, None) => {
+                            if let Some((gain, f)) = mixed_face_split(
+                                &corners,
+                                &regions,
+                                (side.axis, apex, other),
+                                rings,
+                                &*boundary,
+                            ) {
+                                let edges = (0..n)
+                                    .filter(|&k| regions[k].is_none())
+                                    .map(|k| {
+                                        let (a, b) = (polygon[k].key, polygon[(k + 1) % n].key);
+                                        (a.min(b), a.max(b))
+                                    })
+                                    .collect();
+                                out.candidates.push(Candidate {
+                                    gain,
+                                    pair,
+                                    at: f,
+                                    edges,
+                                });
+                            }
+                        }
+                        (false, Some(f)) => {
+                            let id = NEW | out.new_vertices.len() as u32;
+                            out.new_vertices.push(f);
+                            out.surface_splits.push((pair, id));
+                            for (t, region) in
+                                mixed_face_tets(&corners, &regions, apex, other, id, f)
+                            {
+                                push_tet(&mut out.tets, t, region);
+                            }
+                            continue;
+                        }
+                        _ => {}
+                    }
                     for (k, region) in regions.iter().enumerate() {
                         if let Some(region) = region {
                             push_tet(&mut out.tets, whole(k), *region);
@@ -456,13 +732,33 @@ pub fn connect_octree(world: &mut World) -> Result {
                     push_fillers(&mut out.tets, &grid, &domain, cell.key, me, x, extra_mask);
                 }
                 out
-            })
+            };
+        let boundary_cells: Vec<_> = cells
+            .iter()
+            .filter(|(cell, _, _)| class_of(cell.key) == CellClass::Boundary)
+            .collect();
+        let mut accepted = rustc_hash::FxHashMap::default();
+        for _ in 0..SPLIT_ROUNDS {
+            let candidates: Vec<Candidate> = boundary_cells
+                .par_iter()
+                .flat_map_iter(|c| per_cell(c, true, &accepted).candidates)
+                .collect();
+            if candidates.is_empty() {
+                break;
+            }
+            accepted.extend(kept_splits(candidates));
+        }
+        let outputs: CellOutput = cells
+            .par_iter()
+            .map(|c| per_cell(c, false, &accepted))
             .fold(CellOutput::default, CellOutput::append)
             .reduce(CellOutput::default, CellOutput::append);
         let CellOutput {
             mut tets,
             new_vertices,
             sign_change_edges: mut edges,
+            surface_splits,
+            ..
         } = outputs;
         // Number the new vertices after the existing ones.
         tets.par_iter_mut().for_each(|(t, _)| {
@@ -474,9 +770,16 @@ pub fn connect_octree(world: &mut World) -> Result {
         });
         edges.par_sort_unstable();
         edges.dedup();
+        let splits: rustc_hash::FxHashMap<(u32, u32), (u32, DVec3)> = surface_splits
+            .iter()
+            .map(|&(pair, id)| {
+                let local = id & !NEW;
+                (pair, (first_new + local, new_vertices[local as usize]))
+            })
+            .collect();
         let pyramids: Vec<([u32; 4], Region)> = edges
             .par_iter()
-            .flat_map_iter(|&(a, b)| sign_change_tets(&grid, index, &domain, world, a, b))
+            .flat_map_iter(|&(a, b)| sign_change_tets(&grid, index, &domain, world, &splits, a, b))
             .collect();
         tets.extend(pyramids);
         (tets, new_vertices)
@@ -551,21 +854,25 @@ fn pyramid_tet(base: &[Vtx], t: [usize; 3], end: Vtx, high: bool) -> [Vtx; 4] {
     }
 }
 
-/// The pyramids (or single tets) from both ends of a sign-change edge to the ring of
-/// minimizers around it, split on the diagonal with the best dihedral angles.
-fn sign_change_tets(
+/// The ring of minimizers around a sign-change edge, counter-clockwise around the edge's axis,
+/// and its two ends: the vertex, its region, and whether a base triangle faces it.
+pub(crate) struct Ring {
+    base: SmallVec<[Vtx; 8]>,
+    ends: [(Vtx, Region, bool); 2],
+}
+
+/// The ring of the sign-change edge (a, b); `None` on the root box or for a ring that is not
+/// of 3 or 4 cells.
+fn sign_change_ring(
     grid: &GridView,
     index: &CellIndex,
     domain: &Domain,
     world: &World,
     a: GridKey,
     b: GridKey,
-) -> SmallVec<[([u32; 4], Region); 4]> {
-    let mut out = SmallVec::new();
-    let Some((axis, quadrants)) = edge_quadrants(a, b) else {
-        return out;
-    };
-    let (sa, sb) = (grid.get(a).unwrap(), grid.get(b).unwrap());
+) -> Option<Ring> {
+    let (axis, quadrants) = edge_quadrants(a, b)?;
+    let (sa, sb) = (grid.get(a)?, grid.get(b)?);
     // The edge is a finest edge: its length gives the level of the smallest cells around it.
     let length = a
         .coords()
@@ -577,9 +884,7 @@ fn sign_change_tets(
     let level_hint = crate::components::keys::MAX_DEPTH - length.trailing_zeros() as u8;
     let mut ring: SmallVec<[(CellKey, Entity); 4]> = SmallVec::new();
     for q in quadrants {
-        let Some(leaf) = index.leaf_at(q, level_hint) else {
-            return out;
-        };
+        let leaf = index.leaf_at(q, level_hint)?;
         if ring.last().map(|l| l.0) != Some(leaf.0) {
             ring.push(leaf);
         }
@@ -587,7 +892,10 @@ fn sign_change_tets(
     if ring.len() > 1 && ring[0].0 == ring[ring.len() - 1].0 {
         ring.pop();
     }
-    let base: SmallVec<[Vtx; 4]> = ring
+    if !(3..=4).contains(&ring.len()) {
+        return None;
+    }
+    let base = ring
         .iter()
         .map(|&(key, e)| {
             let m = world.get::<CellMinimizers>(e).unwrap().primary;
@@ -599,40 +907,111 @@ fn sign_change_tets(
             }
         })
         .collect();
-    let apex = |s: &GridSample| sample_vtx(domain, s);
     // The ring runs counter-clockwise around +axis, so a base triangle (i < j < k) faces the
     // end with the larger coordinate.
     let b_is_high = b.coords()[axis] > a.coords()[axis];
-    let ends = [
-        (apex(&sa), region_of(sa.sign), !b_is_high),
-        (apex(&sb), region_of(sb.sign), b_is_high),
-    ];
-    let triangles: SmallVec<[[usize; 3]; 2]> = match base.len() {
-        3 => SmallVec::from_slice(&[[0, 1, 2]]),
-        4 => {
-            let options = [[[0, 1, 2], [0, 2, 3]], [[1, 2, 3], [1, 3, 0]]];
-            let score = |option: &[[usize; 3]; 2]| {
-                option
-                    .iter()
-                    .flat_map(|t| ends.iter().map(move |(p, _, hi)| (t, p, hi)))
-                    .map(|(t, p, &hi)| {
-                        let v = pyramid_tet(&base, *t, *p, hi);
-                        dihedral_score(v[0].at, v[1].at, v[2].at, v[3].at)
-                    })
-                    .fold(f64::INFINITY, f64::min)
-            };
-            let best = if score(&options[0]) >= score(&options[1]) {
-                options[0]
-            } else {
-                options[1]
-            };
-            SmallVec::from_slice(&best)
+    Some(Ring {
+        base,
+        ends: [
+            (sample_vtx(domain, &sa), region_of(sa.sign), !b_is_high),
+            (sample_vtx(domain, &sb), region_of(sb.sign), b_is_high),
+        ],
+    })
+}
+
+impl Ring {
+    /// Inserts `f` between the consecutive minimizers `m` and `n` (a point on the face they
+    /// share, split by [`mixed_face_split`]); false, and unchanged, when they are not
+    /// consecutive.
+    fn insert(&mut self, m: u32, n: u32, f: Vtx) -> bool {
+        let len = self.base.len();
+        let at = (0..len).find(|&i| {
+            let (p, q) = (self.base[i].id, self.base[(i + 1) % len].id);
+            (p, q) == (m, n) || (p, q) == (n, m)
+        });
+        if let Some(i) = at {
+            self.base.insert(i + 1, f);
         }
-        _ => return out,
+        at.is_some()
+    }
+
+    /// The pyramid tets from both ends over the base triangles.
+    fn tets<'a>(&'a self, triangles: &'a [[usize; 3]]) -> impl Iterator<Item = [Vtx; 4]> + 'a {
+        triangles.iter().flat_map(move |t| {
+            self.ends
+                .iter()
+                .map(move |(p, _, hi)| pyramid_tet(&self.base, *t, *p, *hi))
+        })
+    }
+
+    /// Inserts the points of split faces between the minimizers of those faces; `split` gives
+    /// the point (id, position) of a pair of minimizers (smaller id first).
+    fn add_splits(&mut self, split: impl Fn((u32, u32)) -> Option<(u32, DVec3)>) {
+        let n = self.base.len();
+        let pairs: SmallVec<[(u32, u32); 4]> = (0..n)
+            .map(|i| (self.base[i].id, self.base[(i + 1) % n].id))
+            .collect();
+        for (m, k) in pairs {
+            if let Some((id, at)) = split((m.min(k), m.max(k))) {
+                let reference = at;
+                self.insert(m, k, Vtx { id, at, reference });
+            }
+        }
+    }
+
+    /// The base triangulated as the fan from one of its corners, the one whose tets from both
+    /// ends have the best worst score (for four minimizers: the better diagonal), with that
+    /// score.
+    fn best_fan(&self) -> (SmallVec<[[usize; 3]; 6]>, f64) {
+        let n = self.base.len();
+        let fan = |root: usize| -> SmallVec<[[usize; 3]; 6]> {
+            (1..n - 1)
+                .map(|i| [root, (root + i) % n, (root + i + 1) % n])
+                .collect()
+        };
+        let score = |triangles: &[[usize; 3]]| {
+            triangles
+                .iter()
+                .flat_map(|t| self.ends.iter().map(move |(p, _, hi)| (t, p, hi)))
+                .map(|(t, p, &hi)| {
+                    let v = pyramid_tet(&self.base, *t, *p, hi);
+                    dihedral_score(v[0].at, v[1].at, v[2].at, v[3].at)
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let roots = if n == 3 { 1 } else { n };
+        (0..roots)
+            .map(|r| {
+                let t = fan(r);
+                let s = score(&t);
+                (t, s)
+            })
+            .reduce(|best, next| if next.1 > best.1 { next } else { best })
+            .unwrap()
+    }
+}
+
+/// The pyramids (or single tets) from both ends of a sign-change edge to the ring of
+/// minimizers around it (with the points of split faces around the edge inserted, keyed by
+/// the pair of minimizers whose face they split), the base triangulated as [`Ring::best_fan`].
+fn sign_change_tets(
+    grid: &GridView,
+    index: &CellIndex,
+    domain: &Domain,
+    world: &World,
+    splits: &rustc_hash::FxHashMap<(u32, u32), (u32, DVec3)>,
+    a: GridKey,
+    b: GridKey,
+) -> SmallVec<[([u32; 4], Region); 4]> {
+    let mut out = SmallVec::new();
+    let Some(mut ring) = sign_change_ring(grid, index, domain, world, a, b) else {
+        return out;
     };
-    for (p, region, high) in ends {
+    ring.add_splits(|pair| splits.get(&pair).copied());
+    let (triangles, _) = ring.best_fan();
+    for (p, region, high) in ring.ends {
         for t in &triangles {
-            out.push((pyramid_tet(&base, *t, p, high).map(|x| x.id), region));
+            out.push((pyramid_tet(&ring.base, *t, p, high).map(|x| x.id), region));
         }
     }
     out

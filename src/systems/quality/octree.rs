@@ -9,7 +9,7 @@ use crate::resources::{InputBoundary, MeshOutput};
 use crate::systems::quality::flips::{flip_listed, tet_score};
 use crate::systems::quality::{Mobility, improve, scored_below, vertex_mobility};
 
-use crate::geometry::angles::{dihedral_score, orient3};
+use crate::geometry::angles::{dihedral_extremes, dihedral_score, orient3, range_score};
 
 /// Dihedral angle range of each region (interior, exterior) of a tet mesh.
 pub fn dihedral_ranges(mesh: &TetMesh) -> [AngleRange; 2] {
@@ -76,8 +76,12 @@ pub fn quality_octree(world: &mut World) -> Result {
     let eps_surface = (hi - lo).length() * 1e-10;
     let on_surface = |p| boundary.distance(p) <= eps_surface;
     let before = super::kept_ranges(dihedral_ranges(&mesh), keep);
+    let extremes = (
+        before[0].min_deg.min(before[1].min_deg),
+        before[0].max_deg.max(before[1].max_deg),
+    );
     let (moved, flips) = super::improve_by_parts(&mut mesh, &mobility, keep, |part, mobility| {
-        improve_tets(part, mobility, &*boundary, &on_surface)
+        improve_tets(part, mobility, &*boundary, &on_surface, extremes)
     });
     let after = dihedral_ranges(&mesh);
     world.insert_resource(QualityOutcome::from_ranges(before, after, moved, flips));
@@ -87,13 +91,22 @@ pub fn quality_octree(world: &mut World) -> Result {
 
 /// The quality pass over one part of the mesh (see [`super::improve_by_parts`]): flips, then
 /// moves, in rounds; untangling; a last round of flips. `surface_mobility` says how each
-/// vertex may move when it touches both regions. Returns (vertices moved, flips).
+/// vertex may move when it touches both regions. A move never takes a tet beyond `extremes`
+/// (the construction's smallest and largest dihedral angle), so moves never leave a worse
+/// extreme than the construction had (on the ellipsoid at level 4 they traded a construction
+/// minimum of 26.1° for 25.1° to lift a 128.8° tet); flips are not bounded so. Returns
+/// (vertices moved, flips).
 pub fn improve_tets(
     mesh: &mut TetMesh,
     surface_mobility: &[Mobility],
     boundary: &dyn crate::geometry::Boundary,
     on_surface: &(dyn Fn(glam::DVec3) -> bool + Sync),
+    extremes: (f64, f64),
 ) -> (usize, usize) {
+    let within = |[a, b, c, d]: [glam::DVec3; 4]| match dihedral_extremes(a, b, c, d) {
+        Some((lo, hi)) if lo >= extremes.0 - 1e-9 && hi <= extremes.1 + 1e-9 => range_score(lo, hi),
+        _ => -180.0,
+    };
     // Flips first: they remove the flat tets vertex moves cannot lift (four vertices on a
     // planar part) and most tets outside the range, far cheaper than the moves. Then moves,
     // and again, since each unlocks configurations for the other.
@@ -110,7 +123,7 @@ pub fn improve_tets(
             mesh,
             &mobility,
             |p| boundary.closest(p).point,
-            tet_score,
+            within,
             QUALITY_TARGET,
             QUALITY_SWEEPS,
             after,
