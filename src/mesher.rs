@@ -267,6 +267,7 @@ fn selected<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Resul
         stages: pipeline.stage_seconds(),
         quality: world.get_resource::<QualityOutcome>().copied(),
         extra_minimizers: extra_minimizer_count(world),
+        box_retries: 0,
     })
 }
 

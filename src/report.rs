@@ -27,6 +27,9 @@ pub struct MeshResult<const N: usize> {
     pub quality: Option<QualityOutcome>,
     /// How many extra minimizers the extra-minimizer stage inserted.
     pub extra_minimizers: usize,
+    /// 2D: how many shifted root boxes were meshed because the first mesh failed its check
+    /// (the safety net of [`crate::tri::mesh_curve_unchecked`]); 0 when the first passed.
+    pub box_retries: usize,
 }
 
 impl<const N: usize> MeshResult<N> {
@@ -67,6 +70,7 @@ impl<const N: usize> MeshResult<N> {
             hausdorff_rel: self.hausdorff_rel(),
             quality_stage: self.quality,
             extra_minimizers: self.extra_minimizers,
+            box_retries: self.box_retries,
             stages: self.stages.clone(),
             total_seconds: self.stages.iter().map(|s| s.seconds).sum(),
             ..Report::of_check(&self.mesh, &self.check())
@@ -124,6 +128,7 @@ impl Report {
             problems: check.problems(),
             quality_stage: None,
             extra_minimizers: 0,
+            box_retries: 0,
             stages: Vec::new(),
             total_seconds: 0.0,
             regions: crate::regions::summary_of(mesh),
@@ -167,6 +172,8 @@ pub struct Report {
     pub quality_stage: Option<QualityOutcome>,
     /// How many extra minimizers (paper §3.3, §4) the mesh has.
     pub extra_minimizers: usize,
+    /// 2D: how many shifted root boxes the mesher tried after the first mesh failed its check.
+    pub box_retries: usize,
     /// Wall time per stage.
     pub stages: Vec<StageTiming>,
     /// The stages' times summed (the command line adds `wall_seconds`, the whole run).

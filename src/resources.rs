@@ -184,6 +184,12 @@ pub struct MeshOutput<const N: usize>(pub Mesh<N>);
 #[derive(Resource, Default, Debug)]
 pub struct RefineRequests(pub Vec<CellKey>);
 
+/// Sharp corners of the 2D curve (point indices, sorted) that a minimize run found cut off by
+/// a cell too coarse for the tolerance: from then on, refine splits the cells holding them
+/// until the cut is within it ([`crate::geometry::curve::Curve::corner_cut`]).
+#[derive(Resource, Default, Debug)]
+pub struct CutCorners(pub Vec<u32>);
+
 /// The 2D input curve, for the quadtree-specific stages.
 #[derive(Resource, Clone)]
 pub struct CurveInput(pub Arc<crate::geometry::curve::Curve>);

@@ -12,7 +12,7 @@ use crate::options::Options;
 use crate::pipeline::{Pipeline, Stage};
 use crate::report::MeshResult;
 use crate::resources::{
-    CellIndex, CurveInput, Domain, InputBoundary, RefineRequests, Settings, VertexCount,
+    CellIndex, CurveInput, CutCorners, Domain, InputBoundary, RefineRequests, Settings, VertexCount,
 };
 use crate::systems::{adjust, balance, connect, extra_minimizer, minimize, quality, refine};
 
@@ -106,6 +106,7 @@ pub fn pipeline(curve: Curve, options: &Options) -> Result<Pipeline> {
     world.insert_resource(CurveInput(curve));
     world.init_resource::<CellIndex>();
     world.init_resource::<RefineRequests>();
+    world.init_resource::<CutCorners>();
     world.init_resource::<VertexCount>();
     let mut pipeline = Pipeline::new(world, options.threads)?;
     pipeline.set_stage(Stage::Refine, refine::quadtree::refine_quadtree);
@@ -158,17 +159,21 @@ pub fn mesh_curve_unchecked(curve: Curve, options: &Options) -> Result<MeshResul
     }
     let (lo, hi) = first.root_box;
     let side = (hi - lo).x;
-    for growth in RETRY_GROWTHS {
+    for (tried, growth) in RETRY_GROWTHS.into_iter().enumerate() {
         // Grown more on the low side, so that the grid also shifts against the input.
         let (below, above) = (side * growth * 0.6, side * growth * 0.4);
         let shifted = Options {
             bbox: Some(((lo - below).to_array(), (hi + above).to_array())),
             ..options.clone()
         };
-        let retry = once(&shifted)?;
+        let mut retry = once(&shifted)?;
+        retry.box_retries = tried + 1;
         if retry.check().is_valid() {
             return Ok(retry);
         }
     }
-    Ok(first)
+    Ok(MeshResult {
+        box_retries: RETRY_GROWTHS.len(),
+        ..first
+    })
 }

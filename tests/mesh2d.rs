@@ -364,6 +364,7 @@ fn result_of(pipeline: &dcmesh::Pipeline, mesh: dcmesh::TriMesh) -> MeshResult<3
         stages: pipeline.stage_seconds(),
         quality: world.get_resource::<QualityOutcome>().copied(),
         extra_minimizers: dcmesh::mesher::extra_minimizer_count(world),
+        box_retries: 0,
     }
 }
 

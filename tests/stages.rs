@@ -130,6 +130,15 @@ fn refine_uniform_first(dim: Dim) -> impl FnMut(&mut World) -> bevy_ecs::error::
     }
 }
 
+/// Refine: cells that meet the boundary down to level 7, the others left at the root's
+/// children (an unbalanced tree).
+fn boundary_to_level_7(world: &mut World) -> bevy_ecs::error::Result {
+    refine::refine_with(world, |key, segments| {
+        key.level < 1 || (!segments.is_empty() && key.level < 7)
+    });
+    Ok(())
+}
+
 /// Balance: split any leaf that is coarser by two levels than a leaf it touches, found by
 /// point location, until there is none.
 fn naive_balance(world: &mut World) -> bevy_ecs::error::Result {
@@ -327,6 +336,11 @@ fn balance() {
 
         let mut p = pipeline(dim);
         p.set_stage(Stage::Balance, nothing);
+        if let Dim::Two = dim {
+            // The quadtree's refine balances its own leaves (to refine the cells balancing
+            // makes), so the tree is left unbalanced by a refine of our own.
+            p.set_stage(Stage::Refine, boundary_to_level_7);
+        }
         fails_at(dim, &mut p, Stage::Balance, "more than one level coarser");
     }
 }

@@ -316,6 +316,14 @@ impl Curve {
         self.turn_deg[i as usize] > CORNER_TURN_DEG
     }
 
+    /// How far the mesh boundary may cut off corner `i` when a cell of side `size` holds it
+    /// but does not keep it: the chord between boundary points a cell's diagonal away on its
+    /// two sides.
+    pub fn corner_cut(&self, i: u32, size: f64) -> f64 {
+        let half_turn = (self.turn_deg[i as usize].min(180.0) * 0.5).to_radians();
+        std::f64::consts::SQRT_2 * size * half_turn.sin()
+    }
+
     /// The segment after `s` along its loop.
     pub fn next_segment(&self, s: u32) -> u32 {
         let l = self.segment_loop[s as usize] as usize;

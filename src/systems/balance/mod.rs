@@ -23,6 +23,13 @@ use crate::systems::contract::some;
 /// Splits leaves until every leaf's neighbours are at most one level coarser. Runs from the
 /// deepest level up, so each level is settled once.
 pub fn balance_tree(world: &mut World) -> Result {
+    balance_leaves(world);
+    Ok(())
+}
+
+/// [`balance_tree`]; true when it split any leaf.
+pub fn balance_leaves(world: &mut World) -> bool {
+    let mut split = false;
     let dim = world.resource::<Domain>().dim;
     let offsets = neighbor_offsets(dim);
     let deepest = {
@@ -41,10 +48,11 @@ pub fn balance_tree(world: &mut World) -> Result {
                 break;
             }
             split_leaves(world, &targets);
+            split = true;
             leaves = flagged;
         }
     }
-    Ok(())
+    split
 }
 
 /// The leaves of `level`.

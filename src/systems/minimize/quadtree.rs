@@ -26,7 +26,7 @@ use smallvec::SmallVec;
 
 use crate::components::{BoundaryPiece, Cell, CellKey, GridKey, Sign};
 use crate::geometry::curve::Curve;
-use crate::resources::{CellIndex, CurveInput, Domain};
+use crate::resources::{CellIndex, CurveInput, CutCorners, Domain, RefineRequests};
 
 use crate::geometry::angles::orient2;
 use crate::systems::adjust::GridTable;
@@ -936,8 +936,97 @@ pub fn minimize_quadtree(world: &mut World) -> Result {
             })
             .collect()
     };
+    let cut = cut_corners(world, &results);
+    if !cut.is_empty() {
+        let mut flagged = std::mem::take(&mut world.resource_mut::<CutCorners>().0);
+        flagged.extend(cut.iter().map(|&(i, _)| i));
+        flagged.sort_unstable();
+        flagged.dedup();
+        world.resource_mut::<CutCorners>().0 = flagged;
+        let keys = cut.iter().map(|&(_, key)| key);
+        world.resource_mut::<RefineRequests>().0.extend(keys);
+    }
     spawn_minimizers(world, &results);
     Ok(())
+}
+
+/// The sharp corners of the curve that no boundary minimizer or snapped grid point on the
+/// mesh boundary keeps,
+/// held by a cell below `max_level` whose [`Curve::corner_cut`] exceeds the tolerance, with
+/// that cell; none when the world keeps no [`CutCorners`]. The cut of a corner that a coarse
+/// cell cannot take is up to its side (`x` of DejaVu Sans: 6% of the diagonal at tolerance
+/// 1e-3), while refining every corner to the tolerance costs cells where the coarse one keeps it.
+fn cut_corners(
+    world: &World,
+    results: &[(Entity, CellKey, DVec3, bool, bool)],
+) -> Vec<(u32, CellKey)> {
+    if world.get_resource::<CutCorners>().is_none() {
+        return Vec::new();
+    }
+    let settings = &world.resource::<crate::resources::Settings>().0;
+    let curve = &world.resource::<CurveInput>().0;
+    let domain = *world.resource::<Domain>();
+    let index = world.resource::<CellIndex>();
+    let grid = world.resource::<GridTable>();
+    let eps = curve.diagonal() * 1e-12;
+    let target = settings.tolerance * curve.diagonal();
+    // A snapped point is surely on the mesh boundary only where its polygon neighbours off the
+    // curve are on both sides (an edge with one end snapped takes the side of the other end).
+    let mut around: Vec<(Option<Sign>, bool)> = vec![(None, false); grid.samples.len()];
+    for c in &world.resource::<QuadCells>().cells {
+        let n = c.len as usize;
+        for k in 0..n {
+            let here = c.polygon[k] as usize;
+            if !grid.samples[here].sign.is_zero() {
+                continue;
+            }
+            for next in [c.polygon[(k + 1) % n], c.polygon[(k + n - 1) % n]] {
+                let sign = grid.samples[next as usize].sign;
+                let (first, boundary) = &mut around[here];
+                if !sign.is_zero() {
+                    *boundary |= first.is_some_and(|f| f != sign);
+                    first.get_or_insert(sign);
+                }
+            }
+        }
+    }
+    // Mesh vertices on the curve, by x.
+    let mut kept: Vec<DVec2> = results
+        .iter()
+        .filter(|r| r.3)
+        .map(|r| r.2.truncate())
+        .chain(
+            grid.samples
+                .iter()
+                .zip(&around)
+                .filter(|(s, a)| s.sign.is_zero() && a.1)
+                .map(|(s, _)| s.position.truncate()),
+        )
+        .collect();
+    kept.par_sort_unstable_by(|a, b| a.x.total_cmp(&b.x));
+    let is_kept = |p: DVec2| {
+        let from = kept.partition_point(|k| k.x < p.x - eps);
+        kept[from..]
+            .iter()
+            .take_while(|k| k.x <= p.x + eps)
+            .any(|k| (k.y - p.y).abs() <= eps)
+    };
+    let unit = domain.unit();
+    (0..curve.points.len() as u32)
+        .into_par_iter()
+        .filter(|&i| curve.is_corner(i))
+        .filter_map(|i| {
+            let p = curve.points[i as usize];
+            if is_kept(p) {
+                return None;
+            }
+            let at = (p.extend(0.0) - domain.origin) / unit;
+            let units = [at.x as u32, at.y as u32, 0];
+            let (key, _) = index.leaf_at(units, settings.max_level)?;
+            (key.level < settings.max_level && curve.corner_cut(i, domain.cell_size(key)) > target)
+                .then_some((i, key))
+        })
+        .collect()
 }
 
 #[cfg(test)]

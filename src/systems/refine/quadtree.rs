@@ -4,7 +4,7 @@
 use bevy_ecs::prelude::*;
 use smallvec::SmallVec;
 
-use crate::resources::{CurveInput, Domain, Settings};
+use crate::resources::{CurveInput, CutCorners, Domain, Settings};
 
 use super::refine_with;
 
@@ -14,7 +14,8 @@ use super::refine_with;
 pub const TOPOLOGY_EXTRA_LEVELS: u8 = 6;
 
 /// The quadtree rule (paper §3.1): a cell is crowded when it is larger than s(i) of a curve
-/// sample i inside it, or when the curve near it (within half a cell, the reach of the adjust
+/// sample i inside it, or holds a corner that an earlier run cut off by more than the
+/// tolerance ([`CutCorners`]), or when the curve near it (within half a cell, the reach of the adjust
 /// stage's snapping and pushing) forms more than one piece: two curves, or one curve passing
 /// twice (a narrow region). Also split below `min_level`; the size rule stops at `max_level`,
 /// the topology rule [`TOPOLOGY_EXTRA_LEVELS`] later.
@@ -28,7 +29,12 @@ pub fn refine_quadtree(world: &mut World) -> Result {
         .saturating_add(TOPOLOGY_EXTRA_LEVELS)
         .min(crate::options::LEVEL_LIMIT);
     let min_split = super::MinLevel::new(world);
-    refine_with(world, |key, segments| {
+    let cut_corners = world
+        .get_resource::<CutCorners>()
+        .map(|c| c.0.clone())
+        .unwrap_or_default();
+    let cut_target = settings.tolerance * curve.diagonal();
+    let crowded = |key: crate::components::CellKey, segments: &[u32]| {
         if key.level < min_level {
             return min_split.splits(key);
         }
@@ -38,36 +44,82 @@ pub fn refine_quadtree(world: &mut World) -> Result {
         let size = domain.cell_size(key);
         let (lo, hi) = domain.cell_box(key);
         let (lo, hi) = (lo.truncate(), hi.truncate());
+        // A corner that an earlier run cut off shrinks its cell to the tolerance.
         let crowded_sample = key.level < settings.max_level
             && segments.iter().any(|&s| {
                 curve.segments[s as usize].iter().any(|&i| {
                     let p = curve.points[i as usize];
-                    p.cmpge(lo).all() && p.cmple(hi).all() && size > curve.spacing[i as usize]
+                    p.cmpge(lo).all()
+                        && p.cmple(hi).all()
+                        && (size > curve.spacing[i as usize]
+                            || (cut_corners.binary_search(&i).is_ok()
+                                && curve.corner_cut(i, size) > cut_target))
                 })
             });
-        if crowded_sample || curve_pieces(&curve, segments) > 1 {
+        // Two segments that meet outside the region they are gathered from are two pieces
+        // there: the sides of an acute tip whose apex lies beyond it both cross it, and the
+        // cell's corners snap onto both (an edge across the tip with both ends snapped left
+        // `W` of DejaVu Sans and slim stars with open boundaries). Within the cell itself, an
+        // apex less than [`APEX_REACH`] beyond its side still joins them.
+        let curve = &curve;
+        let within = |lo: glam::DVec2, hi: glam::DVec2| {
+            move |i: u32| {
+                let p = curve.points[i as usize];
+                p.cmpge(lo).all() && p.cmple(hi).all()
+            }
+        };
+        let apex = glam::DVec2::splat(size * APEX_REACH);
+        if crowded_sample || curve_pieces(curve, segments, within(lo - apex, hi + apex)) > 1 {
             return true;
         }
         // Grid points move by up to half their cell towards the curve: two pieces within
         // half a cell of this one can both pull on its corners.
         let reach = glam::DVec2::splat(size * 0.5);
+        let (near_lo, near_hi) = (lo - reach, hi + reach);
         thread_local! {
             static NEAR: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
         }
         NEAR.with_borrow_mut(|near| {
-            curve.segments_in_box(lo - reach, hi + reach, near);
-            curve_pieces(&curve, near) > 1
+            curve.segments_in_box(near_lo, near_hi, near);
+            curve_pieces(curve, near, within(near_lo, near_hi)) > 1
         })
-    });
+    };
+    // Balancing splits cells that the rule did not look at, and a quarter of a cell can see
+    // two pieces where the whole saw one (the apex of a tip within the parent's reach but
+    // beyond the child's: `M` of DejaVu Sans had an open boundary there). So the leaves that
+    // balance makes are refined and balanced again until none is crowded.
+    for _ in 0..BALANCED_PASSES {
+        refine_with(world, crowded);
+        if world.contains_resource::<crate::limits::SizeRefused>()
+            || !crate::systems::balance::balance_leaves(world)
+        {
+            break;
+        }
+    }
     Ok(())
 }
 
+/// Two segments of a cell that meet within this fraction of its side beyond it are one piece
+/// ([`refine_quadtree`]): a tip that pokes in by less is cut there, and refining for it would
+/// only move the problem to the finer cell beside the apex. Half a cell let a slim star's tip
+/// a quarter cell beyond the side cross the cell twice (an open boundary).
+const APEX_REACH: f64 = 0.125;
+
+/// At most this many refine passes over balanced leaves (two settle every input measured).
+const BALANCED_PASSES: usize = 8;
+
 /// Number of separate pieces of curve among `segments` (sorted or not): runs of consecutive
-/// segments of one loop, counting the wrap-around, summed over loops. Where loops touch,
-/// pieces that meet at a point are one (the curves' junction is one piece of the input).
-pub fn curve_pieces(curve: &crate::geometry::curve::Curve, segments: &[u32]) -> usize {
+/// segments of one loop, counting the wrap-around, summed over loops; two consecutive
+/// segments are one run only when `joins` accepts the point they share. Where loops touch,
+/// pieces that meet at a point (that `joins` accepts) are one (the curves' junction is one
+/// piece of the input).
+pub fn curve_pieces(
+    curve: &crate::geometry::curve::Curve,
+    segments: &[u32],
+    joins: impl Fn(u32) -> bool,
+) -> usize {
     if curve.touching().is_some() {
-        return touching_pieces(curve, segments);
+        return touching_pieces(curve, segments, joins);
     }
     let mut sorted: SmallVec<[u32; 16]> = segments.iter().copied().collect();
     sorted.sort_unstable();
@@ -79,13 +131,18 @@ pub fn curve_pieces(curve: &crate::geometry::curve::Curve, segments: &[u32]) -> 
         let mut j = i;
         let mut runs = 1;
         while j + 1 < sorted.len() && sorted[j + 1] < end {
-            if sorted[j + 1] != sorted[j] + 1 {
+            let shared = curve.segments[sorted[j] as usize][1];
+            if sorted[j + 1] != sorted[j] + 1 || !joins(shared) {
                 runs += 1;
             }
             j += 1;
         }
         // The run ending at the loop's last segment continues into the one starting at its first.
-        if runs > 1 && sorted[i] == start && sorted[j] == end - 1 {
+        if runs > 1
+            && sorted[i] == start
+            && sorted[j] == end - 1
+            && joins(curve.segments[end as usize - 1][1])
+        {
             runs -= 1;
         }
         pieces += runs;
@@ -95,14 +152,18 @@ pub fn curve_pieces(curve: &crate::geometry::curve::Curve, segments: &[u32]) -> 
 }
 
 /// Pieces of a curve whose loops touch: segments that share an end point are connected.
-fn touching_pieces(curve: &crate::geometry::curve::Curve, segments: &[u32]) -> usize {
-    let mut ends: SmallVec<[([u64; 2], u32); 32]> = segments
+fn touching_pieces(
+    curve: &crate::geometry::curve::Curve,
+    segments: &[u32],
+    joins: impl Fn(u32) -> bool,
+) -> usize {
+    let mut ends: SmallVec<[([u64; 2], u32, u32); 32]> = segments
         .iter()
         .enumerate()
         .flat_map(|(i, &s)| {
-            curve.segments[s as usize].map(|p| {
-                let p = curve.points[p as usize];
-                ([p.x.to_bits(), p.y.to_bits()], i as u32)
+            curve.segments[s as usize].map(|v| {
+                let p = curve.points[v as usize];
+                ([p.x.to_bits(), p.y.to_bits()], i as u32, v)
             })
         })
         .collect();
@@ -110,7 +171,7 @@ fn touching_pieces(curve: &crate::geometry::curve::Curve, segments: &[u32]) -> u
     let mut sets = crate::geometry::surface::DisjointSets::new(segments.len());
     let mut pieces = segments.len();
     for pair in ends.windows(2) {
-        if pair[0].0 == pair[1].0 && sets.union(pair[0].1, pair[1].1) {
+        if pair[0].0 == pair[1].0 && joins(pair[0].2) && sets.union(pair[0].1, pair[1].1) {
             pieces -= 1;
         }
     }
@@ -157,9 +218,17 @@ mod tests {
             sampling,
         )
         .unwrap();
-        assert_eq!(curve_pieces(&curve, &[0, 1]), 1);
-        assert_eq!(curve_pieces(&curve, &[3, 0]), 1, "the wrap-around joins");
-        assert_eq!(curve_pieces(&curve, &[0, 2]), 2);
-        assert_eq!(curve_pieces(&curve, &[0, 4]), 2, "two loops");
+        let all = |_| true;
+        assert_eq!(curve_pieces(&curve, &[0, 1], all), 1);
+        assert_eq!(
+            curve_pieces(&curve, &[3, 0], all),
+            1,
+            "the wrap-around joins"
+        );
+        assert_eq!(curve_pieces(&curve, &[0, 2], all), 2);
+        assert_eq!(curve_pieces(&curve, &[0, 4], all), 2, "two loops");
+        // Segments 0 and 1 share point 1, (1, 0): beyond the reach, they are two pieces.
+        assert_eq!(curve_pieces(&curve, &[0, 1], |i| i != 1), 2);
+        assert_eq!(curve_pieces(&curve, &[3, 0], |i| i != 0), 2);
     }
 }
