@@ -111,15 +111,16 @@ const BALANCED_PASSES: usize = 8;
 /// Number of separate pieces of curve among `segments` (sorted or not): runs of consecutive
 /// segments of one loop, counting the wrap-around, summed over loops; two consecutive
 /// segments are one run only when `joins` accepts the point they share. Where loops touch,
-/// pieces that meet at a point (that `joins` accepts) are one (the curves' junction is one
-/// piece of the input).
+/// pieces that meet at a point are one (the curves' junction is one piece of the input).
 pub fn curve_pieces(
     curve: &crate::geometry::curve::Curve,
     segments: &[u32],
     joins: impl Fn(u32) -> bool,
 ) -> usize {
     if curve.touching().is_some() {
-        return touching_pieces(curve, segments, joins);
+        // (Not where loops touch: segments meeting at a junction outside the cell refined
+        // the cells around it to the topology limit and cut the squares' corners.)
+        return touching_pieces(curve, segments);
     }
     let mut sorted: SmallVec<[u32; 16]> = segments.iter().copied().collect();
     sorted.sort_unstable();
@@ -152,18 +153,14 @@ pub fn curve_pieces(
 }
 
 /// Pieces of a curve whose loops touch: segments that share an end point are connected.
-fn touching_pieces(
-    curve: &crate::geometry::curve::Curve,
-    segments: &[u32],
-    joins: impl Fn(u32) -> bool,
-) -> usize {
-    let mut ends: SmallVec<[([u64; 2], u32, u32); 32]> = segments
+fn touching_pieces(curve: &crate::geometry::curve::Curve, segments: &[u32]) -> usize {
+    let mut ends: SmallVec<[([u64; 2], u32); 32]> = segments
         .iter()
         .enumerate()
         .flat_map(|(i, &s)| {
             curve.segments[s as usize].map(|v| {
                 let p = curve.points[v as usize];
-                ([p.x.to_bits(), p.y.to_bits()], i as u32, v)
+                ([p.x.to_bits(), p.y.to_bits()], i as u32)
             })
         })
         .collect();
@@ -171,7 +168,7 @@ fn touching_pieces(
     let mut sets = crate::geometry::surface::DisjointSets::new(segments.len());
     let mut pieces = segments.len();
     for pair in ends.windows(2) {
-        if pair[0].0 == pair[1].0 && joins(pair[0].2) && sets.union(pair[0].1, pair[1].1) {
+        if pair[0].0 == pair[1].0 && sets.union(pair[0].1, pair[1].1) {
             pieces -= 1;
         }
     }
