@@ -14,6 +14,7 @@ use crate::regions::{EXTERIOR_TAG, Materials};
 use crate::report::MeshResult;
 use crate::resources::QualityOutcome;
 use crate::resources::{CellIndex, Domain, InputBoundary, MeshOutput, RefineRequests, Settings};
+use crate::systems::quality::octree::{Untangled, untangle_construction};
 
 /// How many times the 2D pipeline reruns to refine cells where it could not build valid
 /// elements.
@@ -215,6 +216,7 @@ fn selected<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Resul
         REPAIR_ROUNDS_3D
     };
     let mut whole = run_with_repair::<N>(pipeline, rounds)?;
+    let untangled = untangle_fallback(pipeline, options, &mut whole);
     let region = options.region;
     let world = pipeline.world();
     let boundary = world.resource::<InputBoundary>().0.clone();
@@ -268,7 +270,22 @@ fn selected<const N: usize>(pipeline: &mut Pipeline, options: &Options) -> Resul
         quality: world.get_resource::<QualityOutcome>().copied(),
         extra_minimizers: extra_minimizer_count(world),
         box_retries: 0,
+        construction_untangled: untangled,
     })
+}
+
+/// In 3D without the quality stage, the local untangling of inverted tets the construction
+/// left after its repair rounds ([`untangle_construction`]); `None` in 2D or with quality.
+fn untangle_fallback<const N: usize>(
+    pipeline: &mut Pipeline,
+    options: &Options,
+    whole: &mut Mesh<N>,
+) -> Option<Untangled> {
+    if options.quality {
+        return None;
+    }
+    let tets = (whole as &mut dyn std::any::Any).downcast_mut::<crate::mesh::TetMesh>()?;
+    Some(untangle_construction(pipeline.world_mut(), tets))
 }
 
 /// `result` when it passes its invariant check, else [`Error::InvalidMesh`] with the problems:

@@ -12,6 +12,7 @@ use crate::mesh::Mesh;
 use crate::pipeline::StageTiming;
 use crate::regions::RegionSummary;
 use crate::resources::QualityOutcome;
+use crate::systems::quality::octree::Untangled;
 
 /// A finished mesh with what it was built from and how long each stage took.
 pub struct MeshResult<const N: usize> {
@@ -30,6 +31,9 @@ pub struct MeshResult<const N: usize> {
     /// 2D: how many shifted root boxes were meshed because the first mesh failed its check
     /// (the safety net of [`crate::tri::mesh_curve_unchecked`]); 0 when the first passed.
     pub box_retries: usize,
+    /// 3D without the quality stage: what the local untangling of inverted construction tets
+    /// changed (`None` when it did not run).
+    pub construction_untangled: Option<Untangled>,
 }
 
 impl<const N: usize> MeshResult<N> {
@@ -71,6 +75,7 @@ impl<const N: usize> MeshResult<N> {
             quality_stage: self.quality,
             extra_minimizers: self.extra_minimizers,
             box_retries: self.box_retries,
+            construction_untangled: self.construction_untangled,
             stages: self.stages.clone(),
             total_seconds: self.stages.iter().map(|s| s.seconds).sum(),
             ..Report::of_check(&self.mesh, &self.check())
@@ -129,6 +134,7 @@ impl Report {
             quality_stage: None,
             extra_minimizers: 0,
             box_retries: 0,
+            construction_untangled: None,
             stages: Vec::new(),
             total_seconds: 0.0,
             regions: crate::regions::summary_of(mesh),
@@ -174,6 +180,10 @@ pub struct Report {
     pub extra_minimizers: usize,
     /// 2D: how many shifted root boxes the mesher tried after the first mesh failed its check.
     pub box_retries: usize,
+    /// 3D with `--no-quality`: vertices moved and flips made to untangle the inverted tets
+    /// the construction left after its repair rounds (0 and 0 when there were none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub construction_untangled: Option<Untangled>,
     /// Wall time per stage.
     pub stages: Vec<StageTiming>,
     /// The stages' times summed (the command line adds `wall_seconds`, the whole run).

@@ -365,6 +365,7 @@ fn result_of(pipeline: &dcmesh::Pipeline, mesh: dcmesh::TriMesh) -> MeshResult<3
         quality: world.get_resource::<QualityOutcome>().copied(),
         extra_minimizers: dcmesh::mesher::extra_minimizer_count(world),
         box_retries: 0,
+        construction_untangled: None,
     }
 }
 

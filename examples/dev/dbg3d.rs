@@ -1,7 +1,9 @@
 //! Prints the tets of a 3D mesh that are inverted or outside the dihedral range.
 //!
-//! `dbg3d [max-level] [box|rbox|...]`; switches as in `examples/dev/README.md` (`NOQ`, `NOX`).
+//! `dbg3d [max-level] [box|rbox|...]`; switches as in `examples/dev/README.md` (`NOQ`, `NOX`,
+//! `WINDING`: the winding-number inside test, `REPAIR`: the mesher's repair rounds).
 
+use dcmesh::bevy_ecs::prelude::{Entity, World};
 use dcmesh::components::*;
 use dcmesh::geometry::surface::shapes;
 use dcmesh::*;
@@ -38,9 +40,22 @@ fn main() {
         Some(path) => io::read_surface(std::path::Path::new(&path)).unwrap(),
         None => shapes::torus(1.0, 0.35, 128, 64),
     };
-    let solid = tet::solid_from_surface(&surface).unwrap();
+    let inside = if std::env::var("WINDING").is_ok() {
+        InsideTest::Winding
+    } else {
+        InsideTest::Strict
+    };
+    let solid = tet::solid_with(&surface, inside).unwrap();
     let mut p = tet::pipeline(solid, &options).unwrap();
-    p.run().expect("meshing failed");
+    if std::env::var("REPAIR").is_ok() {
+        let mesh =
+            mesher::run_with_repair::<4>(&mut p, mesher::REPAIR_ROUNDS_3D).expect("meshing failed");
+        // run_with_repair takes the mesh out of the world: put it back.
+        p.world_mut().insert_resource(resources::MeshOutput(mesh));
+    } else {
+        p.run().expect("meshing failed");
+    }
+    classify(p.world_mut());
     let world = p.world_mut();
     let mut kinds = std::collections::HashMap::new();
     let mut q = world.query::<(&VertexId, &Sign, &GridSize)>();
@@ -151,5 +166,80 @@ fn main() {
         }
     }
 }
-#[allow(dead_code)]
-fn unused() {}
+/// Classifies the inverted tets: vertex kinds (0 snapped, P pushed grid point, g grid point at
+/// its key, M projected minimizer, C centre minimizer, X extra, N new point), how many of the
+/// minimizers' cells are not planar, and the level of those cells.
+fn classify(world: &mut World) {
+    let domain = *world.resource::<resources::Domain>();
+    let solid = world.resource::<resources::SolidInput>().0.clone();
+    let mut kinds = std::collections::HashMap::new();
+    let mut q = world.query::<(&VertexId, &Sign, &GridPoint, &Position)>();
+    for (id, s, g, p) in q.iter(world) {
+        let moved = p.0.distance(domain.position(g.key)) > 1e-12;
+        let k = match (s, moved) {
+            (Sign::OnBoundary, _) => '0',
+            (_, true) => 'P',
+            _ => 'g',
+        };
+        kinds.insert(id.0, (k, None));
+    }
+    let mut q = world.query::<(&VertexId, &Minimizer)>();
+    let cells: Vec<(u32, char, Entity)> = q
+        .iter(world)
+        .map(|(id, m)| {
+            let k = if m.extra {
+                'X'
+            } else if m.on_boundary {
+                'M'
+            } else {
+                'C'
+            };
+            (id.0, k, m.cell)
+        })
+        .collect();
+    for (id, k, cell) in cells {
+        let key = world.get::<Cell>(cell).unwrap().key;
+        kinds.insert(id, (k, Some(key)));
+    }
+    let mesh = &world.resource::<resources::MeshOutput<4>>().0;
+    let mut hist = std::collections::BTreeMap::<String, usize>::new();
+    let mut count = 0;
+    for t in &mesh.elements {
+        let pts = t.map(|v| mesh.vertices[v as usize]);
+        if geometry::angles::signed_measure(pts) > 0.0 {
+            continue;
+        }
+        count += 1;
+        let mut name: Vec<char> = t
+            .iter()
+            .map(|v| kinds.get(v).map_or('N', |k| k.0))
+            .collect();
+        name.sort();
+        let mut nonplanar = 0;
+        let mut levels = Vec::new();
+        for v in t {
+            if let Some((_, Some(key))) = kinds.get(v) {
+                let (lo, hi) = domain.cell_box(*key);
+                let inside: Vec<u32> = (0..solid.surface.triangles.len() as u32)
+                    .filter(|&i| {
+                        let tri = solid.triangle(i);
+                        let tl = tri[0].min(tri[1]).min(tri[2]);
+                        let th = tri[0].max(tri[1]).max(tri[2]);
+                        tl.cmple(hi).all() && th.cmpge(lo).all()
+                    })
+                    .collect();
+                if systems::refine::octree::not_planar(&solid, &inside)
+                    || systems::refine::octree::disconnected(&solid, &inside)
+                {
+                    nonplanar += 1;
+                }
+                levels.push(key.level);
+            }
+        }
+        levels.sort();
+        let name: String = name.into_iter().collect();
+        println!("inverted {name} nonplanar cells {nonplanar} levels {levels:?} at {pts:?}");
+        *hist.entry(format!("{name} np{nonplanar}")).or_default() += 1;
+    }
+    println!("inverted {count}: {hist:?}");
+}

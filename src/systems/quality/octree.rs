@@ -48,9 +48,31 @@ pub const QUALITY_ROUNDS: usize = 3;
 pub fn quality_octree(world: &mut World) -> Result {
     let boundary = world.resource::<InputBoundary>().0.clone();
     let mut mesh = std::mem::take(&mut world.resource_mut::<MeshOutput<4>>().0);
+    let mobility = tet_mobility(world, &mesh);
+    let keep = world
+        .resource::<crate::resources::Settings>()
+        .0
+        .kept_regions();
+    let on_surface = on_surface_test(world);
+    let before = super::kept_ranges(dihedral_ranges(&mesh), keep);
+    let extremes = (
+        before[0].min_deg.min(before[1].min_deg),
+        before[0].max_deg.max(before[1].max_deg),
+    );
+    let (moved, flips) = super::improve_by_parts(&mut mesh, &mobility, keep, |part, mobility| {
+        improve_tets(part, mobility, &*boundary, &on_surface, extremes)
+    });
+    let after = dihedral_ranges(&mesh);
+    world.insert_resource(QualityOutcome::from_ranges(before, after, moved, flips));
+    world.resource_mut::<MeshOutput<4>>().0 = mesh;
+    Ok(())
+}
+
+/// How each vertex of the connect stage's mesh may move: grid points and minimizers by
+/// [`vertex_mobility`]; of the vertices connect added, ghosts on the root box stay and points
+/// of split faces lie on the surface.
+pub fn tet_mobility(world: &mut World, mesh: &TetMesh) -> Vec<Mobility> {
     let mut mobility = vertex_mobility(world, mesh.vertices.len());
-    // Vertices the connect stage added: ghosts on the root box stay, points of split faces lie
-    // on the surface.
     let entity_vertices = world
         .query::<&crate::components::VertexId>()
         .iter(world)
@@ -69,25 +91,83 @@ pub fn quality_octree(world: &mut World) -> Result {
             Mobility::OnBoundary
         };
     }
-    let keep = world
-        .resource::<crate::resources::Settings>()
-        .0
-        .kept_regions();
-    let eps_surface = (hi - lo).length() * 1e-10;
-    let on_surface = |p| boundary.distance(p) <= eps_surface;
-    let before = super::kept_ranges(dihedral_ranges(&mesh), keep);
-    let extremes = (
-        before[0].min_deg.min(before[1].min_deg),
-        before[0].max_deg.max(before[1].max_deg),
-    );
-    let (moved, flips) = super::improve_by_parts(&mut mesh, &mobility, keep, |part, mobility| {
-        improve_tets(part, mobility, &*boundary, &on_surface, extremes)
-    });
-    let after = dihedral_ranges(&mesh);
-    world.insert_resource(QualityOutcome::from_ranges(before, after, moved, flips));
-    world.resource_mut::<MeshOutput<4>>().0 = mesh;
-    Ok(())
+    mobility
 }
+
+/// Whether a point lies on the input surface, as the flips need to know.
+fn on_surface_test(world: &World) -> impl Fn(glam::DVec3) -> bool + Sync + use<> {
+    let boundary = world.resource::<InputBoundary>().0.clone();
+    let (lo, hi) = world.resource::<crate::resources::Domain>().bounds();
+    let eps_surface = (hi - lo).length() * 1e-10;
+    move |p| boundary.distance(p) <= eps_surface
+}
+
+/// What the `--no-quality` fallback did to the construction (the report's
+/// `construction_untangled`): vertices moved and flips made.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Untangled {
+    pub vertices_moved: usize,
+    pub flips: usize,
+}
+
+/// The `--no-quality` fallback for inverted tets the construction and the repair rounds left
+/// (thin features and sharp edges smaller than a cell): the quality stage's flips and
+/// [`untangle`], restricted to the inverted tets and their vertices, so that the output is
+/// valid and every other tet is the construction's. Interface vertices stay on the surface.
+pub fn untangle_construction(world: &mut World, mesh: &mut TetMesh) -> Untangled {
+    let inverted = scored_below(mesh, &tet_score, INVERTED);
+    if inverted.is_empty() {
+        return Untangled::default();
+    }
+    let mobility = tet_mobility(world, mesh);
+    let on_surface = on_surface_test(world);
+    let boundary = world.resource::<InputBoundary>().0.clone();
+    let project = |p| boundary.closest(p).point;
+    let (mut flips, left) = flip_listed(mesh, &on_surface, INVERTED, 4, &inverted, INVERTED);
+    let before = mesh.vertices.clone();
+    let mobility = free_one_sided_vertices(mesh, &mobility);
+    // The moves work on the tets around the inverted ones' vertices (those alone were
+    // measured to be stuck on the rotated box): the quality stage's moves on that patch.
+    let mut patch = vec![false; mesh.vertices.len()];
+    for &e in &left {
+        for v in mesh.elements[e as usize] {
+            patch[v as usize] = true;
+        }
+    }
+    let near: Vec<u32> = (0..mesh.elements.len() as u32)
+        .filter(|&e| {
+            let t = mesh.elements[e as usize];
+            t.iter().any(|&v| patch[v as usize])
+                && tet_score(t.map(|v| mesh.vertices[v as usize])) < QUALITY_TARGET
+        })
+        .collect();
+    improve(
+        mesh,
+        &mobility,
+        project,
+        tet_score,
+        QUALITY_TARGET,
+        QUALITY_SWEEPS,
+        near,
+    );
+    let left = scored_below(mesh, &tet_score, INVERTED);
+    if untangle(mesh, &mobility, project, 8, &left).is_some_and(|n| n > 0) {
+        let left = scored_below(mesh, &tet_score, INVERTED);
+        flips += flip_listed(mesh, &on_surface, INVERTED, 4, &left, INVERTED).0;
+    }
+    let vertices_moved = before
+        .iter()
+        .zip(&mesh.vertices)
+        .filter(|(a, b)| a != b)
+        .count();
+    Untangled {
+        vertices_moved,
+        flips,
+    }
+}
+
+/// Scores below this are inverted or flat tets ([`dihedral_score`] gives -180 for those).
+const INVERTED: f64 = -179.0;
 
 /// The quality pass over one part of the mesh (see [`super::improve_by_parts`]): flips, then
 /// moves, in rounds; untangling; a last round of flips. `surface_mobility` says how each
