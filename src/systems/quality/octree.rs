@@ -123,37 +123,57 @@ pub fn untangle_construction(world: &mut World, mesh: &mut TetMesh) -> Untangled
     let on_surface = on_surface_test(world);
     let boundary = world.resource::<InputBoundary>().0.clone();
     let project = |p| boundary.closest(p).point;
-    let (mut flips, left) = flip_listed(mesh, &on_surface, INVERTED, 4, &inverted, INVERTED);
     let before = mesh.vertices.clone();
-    let mobility = free_one_sided_vertices(mesh, &mobility);
-    // The moves work on the tets around the inverted ones' vertices (those alone were
-    // measured to be stuck on the rotated box): the quality stage's moves on that patch.
-    let mut patch = vec![false; mesh.vertices.len()];
-    for &e in &left {
-        for v in mesh.elements[e as usize] {
-            patch[v as usize] = true;
+    let (mut flips, mut left) = (0, inverted);
+    // Each round widens the patch by one ring of tets around the inverted ones' vertices
+    // (those vertices alone were measured stuck on the rotated box, one ring on the dragon at
+    // level 7): the quality stage's flips, moves and untangling on that patch only.
+    for rings in 1..=UNTANGLE_ROUNDS {
+        let (flipped, after) = flip_listed(mesh, &on_surface, INVERTED, 4, &left, INVERTED);
+        flips += flipped;
+        if after.is_empty() {
+            break;
         }
-    }
-    let near: Vec<u32> = (0..mesh.elements.len() as u32)
-        .filter(|&e| {
-            let t = mesh.elements[e as usize];
-            t.iter().any(|&v| patch[v as usize])
-                && tet_score(t.map(|v| mesh.vertices[v as usize])) < QUALITY_TARGET
-        })
-        .collect();
-    improve(
-        mesh,
-        &mobility,
-        project,
-        tet_score,
-        QUALITY_TARGET,
-        QUALITY_SWEEPS,
-        near,
-    );
-    let left = scored_below(mesh, &tet_score, INVERTED);
-    if untangle(mesh, &mobility, project, 8, &left).is_some_and(|n| n > 0) {
-        let left = scored_below(mesh, &tet_score, INVERTED);
-        flips += flip_listed(mesh, &on_surface, INVERTED, 4, &left, INVERTED).0;
+        let mobility = free_one_sided_vertices(mesh, &mobility);
+        let mut patch = vec![false; mesh.vertices.len()];
+        for &e in &after {
+            for v in mesh.elements[e as usize] {
+                patch[v as usize] = true;
+            }
+        }
+        for _ in 1..rings {
+            let mut wider = patch.clone();
+            for t in &mesh.elements {
+                if t.iter().any(|&v| patch[v as usize]) {
+                    for &v in t {
+                        wider[v as usize] = true;
+                    }
+                }
+            }
+            patch = wider;
+        }
+        let near: Vec<u32> = (0..mesh.elements.len() as u32)
+            .filter(|&e| {
+                let t = mesh.elements[e as usize];
+                t.iter().any(|&v| patch[v as usize])
+                    && tet_score(t.map(|v| mesh.vertices[v as usize])) < QUALITY_TARGET
+            })
+            .collect();
+        improve(
+            mesh,
+            &mobility,
+            project,
+            tet_score,
+            QUALITY_TARGET,
+            QUALITY_SWEEPS,
+            near,
+        );
+        let stuck = scored_below(mesh, &tet_score, INVERTED);
+        untangle(mesh, &mobility, project, 8, &stuck);
+        left = scored_below(mesh, &tet_score, INVERTED);
+        if left.is_empty() {
+            break;
+        }
     }
     let vertices_moved = before
         .iter()
@@ -165,6 +185,9 @@ pub fn untangle_construction(world: &mut World, mesh: &mut TetMesh) -> Untangled
         flips,
     }
 }
+
+/// Rounds of [`untangle_construction`], the patch one ring wider each round.
+const UNTANGLE_ROUNDS: usize = 3;
 
 /// Scores below this are inverted or flat tets ([`dihedral_score`] gives -180 for those).
 const INVERTED: f64 = -179.0;
