@@ -55,11 +55,14 @@ pub fn quality_octree(world: &mut World) -> Result {
         .kept_regions();
     let on_surface = on_surface_test(world);
     let before = super::kept_ranges(dihedral_ranges(&mesh), keep);
-    let extremes = (
-        before[0].min_deg.min(before[1].min_deg),
-        before[0].max_deg.max(before[1].max_deg),
-    );
     let (moved, flips) = super::improve_by_parts(&mut mesh, &mobility, keep, |part, mobility| {
+        // The part's own extremes, not the whole mesh's: a single-region run improves the
+        // same parts as `both` (the interface band, then each region) and must move them alike.
+        let [inside, outside] = dihedral_ranges(part);
+        let extremes = (
+            inside.min_deg.min(outside.min_deg),
+            inside.max_deg.max(outside.max_deg),
+        );
         improve_tets(part, mobility, &*boundary, &on_surface, extremes)
     });
     let after = dihedral_ranges(&mesh);
