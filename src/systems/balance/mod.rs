@@ -13,7 +13,7 @@ use bevy_ecs::prelude::*;
 use rayon::prelude::*;
 use smallvec::SmallVec;
 
-use crate::components::keys::neighbor_offsets;
+use crate::components::keys::{MAX_DEPTH, neighbor_offsets};
 use crate::components::{Cell, CellKey};
 use crate::resources::{CellIndex, Domain};
 
@@ -87,8 +87,12 @@ fn too_coarse_among(
                     if index.0.contains_key(&wanted) {
                         return None;
                     }
-                    // The leaf covering `wanted`, if it is coarser than `wanted`.
-                    (0..level - 1)
+                    // The leaf covering `wanted`, if it is coarser than `wanted`. Down to
+                    // the deepest ancestor `wanted` shares with `key`, the ancestors are the
+                    // leaf's own, never leaves: looking only below it saves most look-ups
+                    // (walking to the root was a third of the 2D run's time).
+                    let shared = shared_level(key, wanted);
+                    (shared + 1..level - 1)
                         .rev()
                         .find_map(|l| index.0.get(&wanted.ancestor(l)).copied())
                 })
@@ -101,6 +105,13 @@ fn too_coarse_among(
     coarse.par_sort_unstable();
     coarse.dedup();
     (coarse, flagged)
+}
+
+/// The deepest level at which `a` and `b` have the same ancestor (0 for the root).
+fn shared_level(a: CellKey, b: CellKey) -> u8 {
+    let differ = (0..3).fold(0, |bits, axis| bits | (a.origin[axis] ^ b.origin[axis]));
+    let level = MAX_DEPTH.saturating_sub((u32::BITS - differ.leading_zeros()) as u8);
+    level.min(a.level).min(b.level)
 }
 
 /// The contract after balance: the refine stage's, and strong balance.
@@ -195,6 +206,26 @@ mod tests {
             }
         }
         worst
+    }
+
+    #[test]
+    fn shared_level_is_the_deepest_common_ancestor() {
+        let root = CellKey::ROOT;
+        let quarters: Vec<CellKey> = root.children(2).collect();
+        let a = quarters[0].children(2).nth(3).unwrap();
+        let b = quarters[0].children(2).nth(1).unwrap();
+        assert_eq!(shared_level(a, b), 1, "siblings' parent");
+        assert_eq!(
+            shared_level(a, quarters[3]),
+            0,
+            "other quarters meet at the root"
+        );
+        assert_eq!(shared_level(a, a), a.level);
+        assert_eq!(shared_level(a, quarters[0]), 1, "an ancestor");
+        for level in 0..=a.level {
+            let same = a.ancestor(level) == b.ancestor(level);
+            assert_eq!(same, level <= shared_level(a, b), "level {level}");
+        }
     }
 
     #[test]
