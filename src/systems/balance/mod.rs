@@ -27,12 +27,43 @@ pub fn balance_tree(world: &mut World) -> Result {
     Ok(())
 }
 
+/// The leaves [`split_leaves`] made since [`balance_leaves`] last balanced the tree, so that the
+/// next balance looks only at them: splitting never makes a leaf's surroundings coarser, so a
+/// balanced tree can only lose its balance next to a new leaf. (Rescanning the whole tree on
+/// every call cost the China map a tenth of its time: the 2D refine stage balances after each
+/// of its passes, and the repair rerun does it all again.)
+#[derive(Resource, Debug, Default)]
+pub struct SplitSinceBalance {
+    pub(crate) leaves: Vec<CellKey>,
+    /// [`CellIndex`]'s length that the splits recorded here leave: another length means the
+    /// tree was changed some other way, and the next balance looks at every leaf.
+    pub(crate) index_len: usize,
+}
+
+impl SplitSinceBalance {
+    /// Records a split of `parents` leaves into `children` (called by [`split_leaves`]).
+    pub(crate) fn record(&mut self, parents: usize, children: &[CellKey]) {
+        self.leaves.extend_from_slice(children);
+        self.index_len = (self.index_len + children.len()).saturating_sub(parents);
+    }
+}
+
 /// [`balance_tree`]; true when it split any leaf.
 pub fn balance_leaves(world: &mut World) -> bool {
     let mut split = false;
     let dim = world.resource::<Domain>().dim;
     let offsets = neighbor_offsets(dim);
-    let deepest = {
+    // Only the new leaves can touch a too-coarse leaf, if the tree was balanced before them.
+    // (It stays in the world to record this balance's own splits.)
+    if let Some(since) = world
+        .remove_resource::<SplitSinceBalance>()
+        .filter(|s| s.index_len == world.resource::<CellIndex>().0.len())
+    {
+        world.insert_resource(since);
+    }
+    let deepest = if let Some(new) = world.get_resource::<SplitSinceBalance>() {
+        new.leaves.iter().map(|k| k.level).max().unwrap_or(0)
+    } else {
         let mut q = world.query::<&Cell>();
         q.iter(world).map(|c| c.key.level).max().unwrap_or(0)
     };
@@ -40,7 +71,11 @@ pub fn balance_leaves(world: &mut World) -> bool {
         // Splits at this level only make coarser cells finer, so a leaf with no too-coarse
         // neighbour keeps none: each round looks again only at the leaves the last one
         // flagged (a full rescan per round was a scan of the whole index per round).
-        let mut leaves = leaves_at(world.resource::<CellIndex>(), level);
+        let index = world.resource::<CellIndex>();
+        let mut leaves = match world.get_resource::<SplitSinceBalance>() {
+            Some(new) => new_leaves_at(index, &new.leaves, level),
+            None => leaves_at(index, level),
+        };
         loop {
             let (targets, flagged) =
                 too_coarse_among(world.resource::<CellIndex>(), &leaves, level, &offsets);
@@ -52,7 +87,24 @@ pub fn balance_leaves(world: &mut World) -> bool {
             leaves = flagged;
         }
     }
+    // Balanced now: from here on, the splits are recorded for the next balance.
+    world.insert_resource(SplitSinceBalance {
+        leaves: Vec::new(),
+        index_len: world.resource::<CellIndex>().0.len(),
+    });
     split
+}
+
+/// The keys among `new` that are leaves of `level`, each once.
+fn new_leaves_at(index: &CellIndex, new: &[CellKey], level: u8) -> Vec<CellKey> {
+    let mut leaves: Vec<CellKey> = new
+        .iter()
+        .filter(|k| k.level == level && index.0.contains_key(k))
+        .copied()
+        .collect();
+    leaves.sort_unstable();
+    leaves.dedup();
+    leaves
 }
 
 /// The leaves of `level`.

@@ -30,6 +30,7 @@ use crate::components::keys::ROOT_UNITS;
 use crate::components::{BoundaryPiece, Cell, CellKey, CellMinimizers};
 use crate::geometry::Boundary;
 use crate::resources::{CellIndex, Domain, InputBoundary, RefineRequests};
+use crate::systems::balance::SplitSinceBalance;
 use crate::systems::contract::{leaves, resource, some};
 
 /// The minimizer link a cell has until the minimize stage gives it its minimizers.
@@ -145,6 +146,9 @@ pub fn split_leaves(world: &mut World, leaves: &[Entity]) -> Vec<(Entity, CellKe
         world.resource_mut::<CellIndex>().0.remove(&key);
     }
     let keys: Vec<CellKey> = children.iter().map(|(c, _, _)| c.key).collect();
+    if let Some(mut since) = world.get_resource_mut::<SplitSinceBalance>() {
+        since.record(leaves.len(), &keys);
+    }
     let entities: Vec<Entity> = world.spawn_batch(children).collect();
     let mut index = world.resource_mut::<CellIndex>();
     index.0.reserve(keys.len());
