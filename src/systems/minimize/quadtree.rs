@@ -642,15 +642,9 @@ fn candidate_scores(
     let Some((center, _)) = extra.filter(|&(c, s)| lopsided(samples, m, c, s)) else {
         return best;
     };
-    let n = samples.len();
-    let mut across: SmallVec<[f64; 4]> = SmallVec::new();
-    for k in 0..n {
-        let (a, b) = (&samples[k], &samples[(k + 1) % n]);
-        if let Some(other) = across_edges[k].filter(|_| is_sign_change(a, b)) {
-            across.push(fast_score_2d(a.position, other, m));
-            across.push(fast_score_2d(b.position, m, other));
-        }
-    }
+    let across: SmallVec<[f64; 4]> = across_triangles(samples, m, across_edges)
+        .map(|(a, b, c)| fast_score_2d(a, b, c))
+        .collect();
     for fan in one_side_scores(samples, m, center, across_edges) {
         let mut scores: SmallVec<[f64; 16]> =
             fan.into_iter().chain(across.iter().copied()).collect();
@@ -660,6 +654,23 @@ fn candidate_scores(
         }
     }
     best
+}
+
+/// The triangles across the sign-change edges of a boundary cell with its minimizer at `m`
+/// (those [`for_minimizer_triangles`] visits there), which an extra minimizer does not change.
+fn across_triangles<'a>(
+    samples: &'a [GridSample],
+    m: DVec3,
+    across_edges: &'a [Option<DVec3>],
+) -> impl Iterator<Item = (DVec3, DVec3, DVec3)> + 'a {
+    let n = samples.len();
+    (0..n).flat_map(move |k| {
+        let (a, b) = (&samples[k], &samples[(k + 1) % n]);
+        across_edges[k]
+            .filter(|_| is_sign_change(a, b))
+            .into_iter()
+            .flat_map(move |other| [(a.position, other, m), (b.position, m, other)])
+    })
 }
 
 /// The worst of those scores, or anything below `floor` as soon as one is.
@@ -677,10 +688,13 @@ fn minimizer_worst(
     worst
 }
 
+/// Scores closer than this are equal in [`leximin_better`].
+const LEXIMIN_TOLERANCE: f64 = 1e-9;
+
 /// Leximin order on sorted scores: is `a` better than `b`?
 fn leximin_better(a: &[f64], b: &[f64]) -> bool {
     for (x, y) in a.iter().zip(b) {
-        if (x - y).abs() > 1e-9 {
+        if (x - y).abs() > LEXIMIN_TOLERANCE {
             return x > y;
         }
     }
@@ -717,13 +731,19 @@ fn slide(
     };
     let mut floor = ScoreFloor::new(floor_of(&best.0));
     let mut consider = |c: DVec3| {
-        // (A lopsided candidate may be saved by an extra minimizer: no early exit.)
         let mut passes = true;
         if extra.is_none() || !lopsided(samples, c, center, size) {
             for_minimizer_triangles(samples, c, across_edges, |a, b, c| {
                 passes = floor.passes(a, b, c);
                 passes
             });
+        } else if let Some(&worst) = best.0.first() {
+            // A lopsided candidate may be saved by an extra minimizer, but every choice
+            // [`candidate_scores`] weighs keeps the triangles across the sign-change edges:
+            // one of them scoring lower than the best's worst by more than [`leximin_better`]'s
+            // tolerance loses the candidate before its fans are scored.
+            passes = !across_triangles(samples, c, across_edges)
+                .any(|(a, b, m)| fast_score_2d(a, b, m) - worst < -LEXIMIN_TOLERANCE);
         }
         if !passes || !sees(samples, c) {
             return;
