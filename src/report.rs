@@ -70,6 +70,12 @@ impl<const N: usize> MeshResult<N> {
 
     /// The JSON report.
     pub fn report(&self) -> Report {
+        self.report_with(&self.check())
+    }
+
+    /// [`MeshResult::report`] with `check`, which must be [`MeshResult::check`] of this mesh
+    /// (made earlier, as [`crate::tri::mesh_curve_with_check`] does).
+    pub fn report_with(&self, check: &MeshCheck) -> Report {
         Report {
             hausdorff_rel: self.hausdorff_rel(),
             quality_stage: self.quality,
@@ -78,7 +84,7 @@ impl<const N: usize> MeshResult<N> {
             construction_untangled: self.construction_untangled,
             stages: self.stages.clone(),
             total_seconds: self.stages.iter().map(|s| s.seconds).sum(),
-            ..Report::of_check(&self.mesh, &self.check())
+            ..Report::of_check(&self.mesh, check)
         }
     }
 }

@@ -4,6 +4,7 @@ use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
 
+use crate::check::MeshCheck;
 use crate::error::{Error, Result};
 use crate::geometry::contour::Contour;
 use crate::geometry::curve::{Curve, Sampling, sample_contours};
@@ -150,12 +151,29 @@ const RETRY_GROWTHS: [f64; 2] = [0.0371, 0.0713];
 /// [`mesh_curve`] without the final check: the mesh comes back even when it is invalid, after
 /// the retries with a shifted root box (two growths of a few percent) also failed.
 pub fn mesh_curve_unchecked(curve: Curve, options: &Options) -> Result<MeshResult<3>> {
+    mesh_curve_with_check(curve, options, false).map(|(result, _)| result)
+}
+
+/// [`mesh_curve_unchecked`] with the invariant check of the mesh it returns, which deciding on
+/// the retries computes anyway: the command line reports it instead of checking the mesh a
+/// second time. With a root box set there is no retry, and the check is made only if
+/// `check_set_box`.
+pub fn mesh_curve_with_check(
+    curve: Curve,
+    options: &Options,
+    check_set_box: bool,
+) -> Result<(MeshResult<3>, Option<MeshCheck>)> {
     let once = |options: &Options| {
         crate::mesher::run_owned::<3>(pipeline(curve.clone(), options)?, options)
     };
     let first = once(options)?;
-    if options.bbox.is_some() || first.check().is_valid() {
-        return Ok(first);
+    if options.bbox.is_some() {
+        let check = check_set_box.then(|| first.check());
+        return Ok((first, check));
+    }
+    let first_check = first.check();
+    if first_check.is_valid() {
+        return Ok((first, Some(first_check)));
     }
     let (lo, hi) = first.root_box;
     let side = (hi - lo).x;
@@ -168,12 +186,14 @@ pub fn mesh_curve_unchecked(curve: Curve, options: &Options) -> Result<MeshResul
         };
         let mut retry = once(&shifted)?;
         retry.box_retries = tried + 1;
-        if retry.check().is_valid() {
-            return Ok(retry);
+        let check = retry.check();
+        if check.is_valid() {
+            return Ok((retry, Some(check)));
         }
     }
-    Ok(MeshResult {
+    let first = MeshResult {
         box_retries: RETRY_GROWTHS.len(),
         ..first
-    })
+    };
+    Ok((first, Some(first_check)))
 }

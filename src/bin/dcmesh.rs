@@ -298,15 +298,32 @@ fn run(args: &Common, dimension: usize) -> Result<Verdict, String> {
                 option_name(options.fill)
             );
         }
-        let result = dcmesh::tri::mesh_curve_unchecked(curve, &options)
+        let (result, check) = dcmesh::tri::mesh_curve_with_check(curve, &options, true)
             .map_err(|e| show(e.in_file(&args.input)))?;
-        finish(args, &options, &result, start, &progress, "triangles")
+        let check = check.unwrap_or_else(|| result.check());
+        finish(
+            args,
+            &options,
+            &result,
+            Some(&check),
+            start,
+            &progress,
+            "triangles",
+        )
     } else {
         progress.phase("read");
         let surface = dcmesh::io::read_surface(&args.input).map_err(show)?;
         let result = dcmesh::tet::mesh_surface_unchecked(surface, &options)
             .map_err(|e| show(e.in_file(&args.input)))?;
-        finish(args, &options, &result, start, &progress, "tetrahedra")
+        finish(
+            args,
+            &options,
+            &result,
+            None,
+            start,
+            &progress,
+            "tetrahedra",
+        )
     };
     progress.done();
     outcome
@@ -324,6 +341,7 @@ fn finish<const N: usize>(
     args: &Common,
     options: &Options,
     result: &MeshResult<N>,
+    check: Option<&dcmesh::check::MeshCheck>,
     start: std::time::Instant,
     progress: &progress::Progress,
     noun: &str,
@@ -335,9 +353,13 @@ fn finish<const N: usize>(
             option_name(options.region)
         ));
     }
-    // Meshed unchecked: the report's check is the one check of the run.
+    // Meshed unchecked: the report's check is the one check of the run (in 2D, the one the
+    // mesher made to decide on its retries).
     progress.phase("check");
-    let report = result.report();
+    let report = match check {
+        Some(check) => result.report_with(check),
+        None => result.report(),
+    };
     if !report.valid {
         let error = Error::InvalidMesh(report.problems.clone()).in_file(&args.input);
         return Err(format!("{error} (nothing written)"));
