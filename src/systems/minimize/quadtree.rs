@@ -777,6 +777,47 @@ fn sees_anything(_: &[GridSample], _: DVec3) -> bool {
     true
 }
 
+/// For each cell, the cells that read its minimizer across one of their polygon edges
+/// ([`QuadCell::across`]), in compressed rows.
+struct Readers {
+    starts: Vec<u32>,
+    cells: Vec<u32>,
+}
+
+impl Readers {
+    fn of(cells: &[QuadCell]) -> Readers {
+        let mut starts = vec![0u32; cells.len() + 1];
+        for c in cells {
+            for k in 0..c.len as usize {
+                if let Some(j) = c.across(k) {
+                    starts[j + 1] += 1;
+                }
+            }
+        }
+        for i in 0..cells.len() {
+            starts[i + 1] += starts[i];
+        }
+        let mut fill = starts.clone();
+        let mut readers = vec![0u32; starts[cells.len()] as usize];
+        for (i, c) in cells.iter().enumerate() {
+            for k in 0..c.len as usize {
+                if let Some(j) = c.across(k) {
+                    readers[fill[j] as usize] = i as u32;
+                    fill[j] += 1;
+                }
+            }
+        }
+        Readers {
+            starts,
+            cells: readers,
+        }
+    }
+
+    fn of_cell(&self, i: usize) -> &[u32] {
+        &self.cells[self.starts[i] as usize..self.starts[i + 1] as usize]
+    }
+}
+
 /// The first choice of a cell and what it may do next.
 #[derive(Clone, Copy, Debug)]
 struct Choice {
@@ -865,39 +906,43 @@ pub fn minimize_quadtree(world: &mut World) -> Result {
         // move at once against each other's stale choice. Measured against simultaneous moves,
         // construction only: two circles 2% apart at 1e-4 12.87° -> 15.58°, S band at 1e-3
         // 18.23° -> 15.99°, the rest unchanged.
+        // Each pass visits only the cells of its colour that may slide (a pass over every
+        // leaf was a tenth of the stage on the China map), and marks dirty the cells that read
+        // a moved choice across an edge.
+        let mut sliding: [Vec<u32>; SLIDE_COLOURS] = Default::default();
+        for (i, c) in cells.iter().enumerate() {
+            if c.class == CellClass::Boundary && !(first[i].sight == Sight::Blind && !repair) {
+                sliding[slide_colour(c.key)].push(i as u32);
+            }
+        }
+        let readers = Readers::of(cells);
         let mut dirty = vec![true; cells.len()];
         for pass in 0..SLIDE_SWEEPS * SLIDE_COLOURS {
             let colour = pass % SLIDE_COLOURS;
             let current = &chosen;
             let dirty_now = &dirty;
-            let next: Vec<DVec3> = cells
+            let next: Vec<(u32, DVec3)> = sliding[colour]
                 .par_iter()
-                .enumerate()
-                .map(|(i, c)| {
-                    let m = current[i];
-                    let choice = first[i];
-                    if c.class != CellClass::Boundary || (choice.sight == Sight::Blind && !repair) {
-                        return m;
-                    }
+                .filter(|&&i| dirty_now[i as usize])
+                .map(|&i| {
+                    let (c, m, choice) =
+                        (&cells[i as usize], current[i as usize], first[i as usize]);
                     let n = c.len as usize;
-                    if slide_colour(c.key) != colour || !dirty_now[i] {
-                        return m;
-                    }
                     let samples = c.samples(grid);
                     let across: SmallVec<[Option<DVec3>; 8]> =
                         (0..n).map(|k| c.across(k).map(|j| current[j])).collect();
                     // A corner stays unless the neighbours' choices invert a triangle of it.
-                    if let Some(corner) = corner_of(i)
+                    if let Some(corner) = corner_of(i as usize)
                         && minimizer_worst(&samples, corner, &across, -179.0) > -180.0
                     {
-                        return corner;
+                        return (i, corner);
                     }
                     let sees = match choice.sight {
                         Sight::Strict => in_kernel,
                         Sight::Fan => in_fan_kernel,
                         Sight::Blind => sees_anything,
                     };
-                    slide(
+                    let m = slide(
                         &curve,
                         &c.primitives,
                         &samples,
@@ -907,20 +952,23 @@ pub fn minimize_quadtree(world: &mut World) -> Result {
                         domain.cell_center(c.key),
                         domain.cell_size(c.key),
                         repair,
-                    )
+                    );
+                    (i, m)
                 })
                 .collect();
-            let moved: Vec<bool> = next.iter().zip(&chosen).map(|(a, b)| a != b).collect();
-            for (i, c) in cells.iter().enumerate() {
-                if slide_colour(c.key) == colour {
-                    dirty[i] = false;
-                }
-                let n = c.len as usize;
-                if moved[i] || (0..n).any(|k| c.across(k).is_some_and(|j| moved[j])) {
+            for &i in &sliding[colour] {
+                dirty[i as usize] = false;
+            }
+            for (i, m) in next {
+                let i = i as usize;
+                if m != chosen[i] {
                     dirty[i] = true;
+                    for &r in readers.of_cell(i) {
+                        dirty[r as usize] = true;
+                    }
+                    chosen[i] = m;
                 }
             }
-            chosen = next;
         }
         // A cell that could only see its coned edges is kept when its other triangles came
         // out positive too. With extra minimizers, the extra-minimizer stage repairs (or has
