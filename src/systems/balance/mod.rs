@@ -48,9 +48,10 @@ impl SplitSinceBalance {
     }
 }
 
-/// [`balance_tree`]; true when it split any leaf.
-pub fn balance_leaves(world: &mut World) -> bool {
-    let mut split = false;
+/// [`balance_tree`]; returns the leaves it made (empty when it split none). Some may have
+/// been split again: the keys that are not leaves are not leaves of the tree any more.
+pub fn balance_leaves(world: &mut World) -> Vec<CellKey> {
+    let mut made = Vec::new();
     let dim = world.resource::<Domain>().dim;
     let offsets = neighbor_offsets(dim);
     // Only the new leaves can touch a too-coarse leaf, if the tree was balanced before them.
@@ -82,8 +83,11 @@ pub fn balance_leaves(world: &mut World) -> bool {
             if targets.is_empty() {
                 break;
             }
-            split_leaves(world, &targets);
-            split = true;
+            made.extend(
+                split_leaves(world, &targets)
+                    .into_iter()
+                    .map(|(_, key)| key),
+            );
             leaves = flagged;
         }
     }
@@ -92,7 +96,7 @@ pub fn balance_leaves(world: &mut World) -> bool {
         leaves: Vec::new(),
         index_len: world.resource::<CellIndex>().0.len(),
     });
-    split
+    made
 }
 
 /// The keys among `new` that are leaves of `level`, each once.

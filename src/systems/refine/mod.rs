@@ -24,6 +24,7 @@ pub mod quadtree;
 
 use bevy_ecs::prelude::*;
 use rayon::prelude::*;
+use rustc_hash::FxHashSet;
 use smallvec::SmallVec;
 
 use crate::components::keys::ROOT_UNITS;
@@ -184,6 +185,16 @@ pub fn primitives_in(
 /// Stops, leaving [`crate::limits::SizeRefused`], before a level that would pass the element
 /// limit.
 pub fn refine_with(world: &mut World, crowded: impl Fn(CellKey, &[u32]) -> bool + Sync) {
+    refine_among(world, crowded, None);
+}
+
+/// [`refine_with`] looking, besides the requests, only at the leaves in `among` (all when
+/// `None`) and at the cells their splits make.
+pub fn refine_among(
+    world: &mut World,
+    crowded: impl Fn(CellKey, &[u32]) -> bool + Sync,
+    among: Option<&FxHashSet<CellKey>>,
+) {
     ensure_root(world);
     let requests = std::mem::take(&mut world.resource_mut::<RefineRequests>().0);
     if !requests.is_empty() {
@@ -201,7 +212,11 @@ pub fn refine_with(world: &mut World, crowded: impl Fn(CellKey, &[u32]) -> bool 
     }
     let mut frontier: Vec<(Entity, CellKey)> = {
         let mut query = world.query::<(Entity, &Cell)>();
-        query.iter(world).map(|(e, c)| (e, c.key)).collect()
+        query
+            .iter(world)
+            .filter(|(_, c)| among.is_none_or(|keys| keys.contains(&c.key)))
+            .map(|(e, c)| (e, c.key))
+            .collect()
     };
     while !frontier.is_empty() {
         let to_split: Vec<Entity> = {

@@ -6,7 +6,11 @@ use smallvec::SmallVec;
 
 use crate::resources::{CurveInput, CutCorners, Domain, Settings};
 
-use super::refine_with;
+use rustc_hash::FxHashSet;
+
+use crate::components::CellKey;
+
+use super::refine_among;
 
 /// How many levels beyond `max_level` topology refinement (two pieces of curve near one cell)
 /// may go: the paper requires it to keep the input's topology, and a cap keeps curves that
@@ -88,13 +92,19 @@ pub fn refine_quadtree(world: &mut World) -> Result {
     // two pieces where the whole saw one (the apex of a tip within the parent's reach but
     // beyond the child's: `M` of DejaVu Sans had an open boundary there). So the leaves that
     // balance makes are refined and balanced again until none is crowded.
+    // A pass after the first looks only at those leaves: the others were not crowded, and the
+    // rule is the same (no requests are left after the first pass).
+    let mut made: Option<FxHashSet<CellKey>> = None;
     for _ in 0..BALANCED_PASSES {
-        refine_with(world, crowded);
-        if world.contains_resource::<crate::limits::SizeRefused>()
-            || !crate::systems::balance::balance_leaves(world)
-        {
+        refine_among(world, crowded, made.as_ref());
+        if world.contains_resource::<crate::limits::SizeRefused>() {
             break;
         }
+        let balanced = crate::systems::balance::balance_leaves(world);
+        if balanced.is_empty() {
+            break;
+        }
+        made = Some(balanced.into_iter().collect());
     }
     Ok(())
 }
