@@ -144,6 +144,34 @@ pub(crate) fn one_side_scores(
     extra: DVec3,
     across: &[Option<DVec3>],
 ) -> SmallVec<[SmallVec<[f64; 12]>; 2]> {
+    one_side_masks(samples)
+        .into_iter()
+        .map(|mask| cell_scores(samples, m, extra, mask, across))
+        .collect()
+}
+
+/// Does some choice of [`one_side_scores`] have every fan and filler triangle (the triangles
+/// across sign-change edges aside) scoring what `keeps` accepts? Stops at the first triangle a
+/// choice fails on.
+pub(crate) fn one_side_keeps(
+    samples: &[GridSample],
+    m: DVec3,
+    extra: DVec3,
+    across: &[Option<DVec3>],
+    keeps: impl Fn(f64) -> bool,
+) -> bool {
+    one_side_masks(samples).into_iter().any(|mask| {
+        let mut kept = true;
+        for_cell_triangles(samples, m, extra, mask, Part::All, across, |a, b, c| {
+            kept = keeps(fast_score_2d(a, b, c));
+            kept
+        });
+        kept
+    })
+}
+
+/// The edge masks of [`one_side_scores`]: for each side whose edges form one contiguous run.
+fn one_side_masks(samples: &[GridSample]) -> SmallVec<[u32; 2]> {
     let n = samples.len();
     let kinds: SmallVec<[EdgeKind; 8]> = (0..n)
         .map(|k| edge_kind(&samples[k], &samples[(k + 1) % n]))
@@ -166,7 +194,7 @@ pub(crate) fn one_side_scores(
             let ends = (0..n)
                 .filter(|&k| (mask >> k & 1) != (mask >> ((k + n - 1) % n) & 1))
                 .count();
-            (ends == 2).then(|| cell_scores(samples, m, extra, mask, across))
+            (ends == 2).then_some(mask)
         })
         .collect()
 }

@@ -31,7 +31,7 @@ use crate::resources::{CellIndex, CurveInput, CutCorners, Domain, RefineRequests
 use crate::geometry::angles::orient2;
 use crate::systems::adjust::GridTable;
 use crate::systems::connect::quadtree::split_partner;
-use crate::systems::extra_minimizer::quadtree::one_side_scores;
+use crate::systems::extra_minimizer::quadtree::{one_side_keeps, one_side_scores};
 use crate::systems::quadtree::{Side, across, cell_polygon};
 use crate::systems::quality::quadtree::{SCORE_MARGIN, ScoreFloor, fast_score_2d};
 use crate::systems::{GridSample, GridView};
@@ -673,6 +673,22 @@ fn across_triangles<'a>(
     })
 }
 
+/// Does every triangle of [`minimizer_scores`] score what `keeps` accepts? Stops at the first
+/// that does not.
+fn minimizer_keeps(
+    samples: &[GridSample],
+    m: DVec3,
+    across_edges: &[Option<DVec3>],
+    keeps: impl Fn(f64) -> bool,
+) -> bool {
+    let mut kept = true;
+    for_minimizer_triangles(samples, m, across_edges, |a, b, c| {
+        kept = keeps(fast_score_2d(a, b, c));
+        kept
+    });
+    kept
+}
+
 /// The worst of those scores, or anything below `floor` as soon as one is.
 fn minimizer_worst(
     samples: &[GridSample],
@@ -738,12 +754,20 @@ fn slide(
                 passes
             });
         } else if let Some(&worst) = best.0.first() {
-            // A lopsided candidate may be saved by an extra minimizer, but every choice
-            // [`candidate_scores`] weighs keeps the triangles across the sign-change edges:
-            // one of them scoring lower than the best's worst by more than [`leximin_better`]'s
-            // tolerance loses the candidate before its fans are scored.
-            passes = !across_triangles(samples, c, across_edges)
-                .any(|(a, b, m)| fast_score_2d(a, b, m) - worst < -LEXIMIN_TOLERANCE);
+            // A lopsided candidate may be saved by an extra minimizer: it loses when every
+            // choice [`candidate_scores`] weighs has a triangle scoring lower than the best's
+            // worst by more than [`leximin_better`]'s tolerance, whichever it would take. The
+            // triangles across the sign-change edges are in every choice; then the minimizer
+            // alone, then each extra-minimizer fan, each up to its first such triangle.
+            // (A NaN difference decides nothing in leximin order: it keeps the candidate.)
+            let keeps = |score: f64| {
+                let difference = score - worst;
+                difference >= -LEXIMIN_TOLERANCE || difference.is_nan()
+            };
+            passes = across_triangles(samples, c, across_edges)
+                .all(|(a, b, m)| keeps(fast_score_2d(a, b, m)))
+                && (minimizer_keeps(samples, c, across_edges, keeps)
+                    || one_side_keeps(samples, c, center, across_edges, keeps));
         }
         if !passes || !sees(samples, c) {
             return;
