@@ -10,6 +10,7 @@ the figure to quote, not the absolute times.
     python3 benches/peers.py                 # bunny levels 6-7, a sphere, China map; 1 and 2 threads
     python3 benches/peers.py --levels 6 7 8  # more sizes
     python3 benches/peers.py --quick         # a small sphere and circle (no shared data needed)
+    python3 benches/peers.py --only 2d       # the China map against Triangle only
 
 DCMESH_DATA names the data folder (default ../shared/data beside the checkout).
 Peers: TetGen from Debian (`apt-get install tetgen`), Triangle's own CLI compiled from the
@@ -212,6 +213,31 @@ def three_d_case(table, exe, tetgen, tmp, surface, volume, case, dc_args, thread
     row(table, case, "tetgen -pq1.414a", wall_t, rss_t, n_t)
 
 
+def two_d_case(table, exe, triangle, tmp, args):
+    """dcmesh on the China map (or a circle) at each thread count, then Triangle on the same
+    rings with an area bound giving a triangle count of the same order."""
+    # The GeoJSON for dcmesh, the same rings as a .poly for Triangle.
+    source, rings = (None, None) if args.quick else china_rings()
+    name = "china"
+    if rings is None:
+        rings, name = circle_rings(), "circle"
+        source = tmp / "circle.geojson"
+        write_geojson(source, rings)
+    poly = tmp / "peer.poly"
+    write_poly(poly, rings)
+    area = sum(ring_area(r) for r in rings)
+    china_args = args.china.split() if name == "china" else []
+    runs = {t: dcmesh_run(exe, "tri", source, china_args, t, tmp) for t in args.threads}
+    n_target = runs[args.threads[0]][2]
+    wall_t, rss_t = run([triangle, f"-pq30a{2.0 * area / n_target:.6g}Q", poly])
+    n_t = ele_count(tmp / "peer.1.ele")
+    case = f"china map {args.china}" if name == "china" else "circle"
+    for threads, (wall, rss, n) in runs.items():
+        row(table, case, f"dcmesh tri, {threads} thread(s)", wall, rss, n,
+            (n / wall) / (n_t / wall_t))
+    row(table, case, "triangle -pq30a", wall_t, rss_t, n_t)
+
+
 def row(table, case, tool, wall, rss, elements, ratio=None):
     table.append(dict(case=case, tool=tool, seconds=wall, elements=elements,
                       elements_per_s=elements / wall, bytes_per_element=rss / elements,
@@ -240,10 +266,14 @@ def main():
                              "interior triangles)")
     parser.add_argument("--quick", action="store_true",
                         help="small generated shapes only (sphere, circle)")
+    parser.add_argument("--only", choices=["2d", "3d"],
+                        help="run only the 2D cases (Triangle) or only the 3D ones (TetGen)")
     parser.add_argument("--json", type=Path, help="also write the table as JSON")
     args = parser.parse_args()
 
-    exe, tetgen, triangle = dcmesh_binary(), tetgen_binary(), triangle_binary()
+    exe = dcmesh_binary()
+    tetgen = tetgen_binary() if args.only != "2d" else None
+    triangle = triangle_binary() if args.only != "3d" else None
     table = []
     with tempfile.TemporaryDirectory() as tmpdir:
         tmp = Path(tmpdir)
@@ -251,9 +281,10 @@ def main():
         # 3D: the same OFF file for both.
         bunny = DATA / "3d" / "bunny.obj"
         cases = []
-        if bunny.exists() and not args.quick:
-            cases.append(("bunny", read_obj(bunny), args.levels))
-        cases.append(("sphere", sphere_surface(4), [5] if args.quick else args.sphere_levels))
+        if args.only != "2d":
+            if bunny.exists() and not args.quick:
+                cases.append(("bunny", read_obj(bunny), args.levels))
+            cases.append(("sphere", sphere_surface(4), [5] if args.quick else args.sphere_levels))
         for name, (vertices, faces), levels in cases:
             surface = tmp / f"{name}.off"
             write_off(surface, vertices, faces)
@@ -263,26 +294,8 @@ def main():
                              f"{name} level {level} {args.region}",
                              ["--max-level", str(level), "--region", args.region], args.threads)
 
-        # 2D: the GeoJSON for dcmesh, the same rings as a .poly for Triangle.
-        source, rings = (None, None) if args.quick else china_rings()
-        name = "china"
-        if rings is None:
-            rings, name = circle_rings(), "circle"
-            source = tmp / "circle.geojson"
-            write_geojson(source, rings)
-        poly = tmp / "peer.poly"
-        write_poly(poly, rings)
-        area = sum(ring_area(r) for r in rings)
-        china_args = args.china.split() if name == "china" else []
-        runs = {t: dcmesh_run(exe, "tri", source, china_args, t, tmp) for t in args.threads}
-        n_target = runs[args.threads[0]][2]
-        wall_t, rss_t = run([triangle, f"-pq30a{2.0 * area / n_target:.6g}Q", poly])
-        n_t = ele_count(tmp / "peer.1.ele")
-        case = f"china map {args.china}" if name == "china" else "circle"
-        for threads, (wall, rss, n) in runs.items():
-            row(table, case, f"dcmesh tri, {threads} thread(s)", wall, rss, n,
-                (n / wall) / (n_t / wall_t))
-        row(table, case, "triangle -pq30a", wall_t, rss_t, n_t)
+        if args.only != "3d":
+            two_d_case(table, exe, triangle, tmp, args)
 
     print(f"# {time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, "
           f"{os.uname().sysname} {os.uname().machine}; whole processes, file in and file out")
