@@ -30,8 +30,8 @@ pub fn balance_tree(world: &mut World) -> Result {
 /// The leaves [`split_leaves`] made since [`balance_leaves`] last balanced the tree, so that the
 /// next balance looks only at them: splitting never makes a leaf's surroundings coarser, so a
 /// balanced tree can only lose its balance next to a new leaf. (Rescanning the whole tree on
-/// every call cost the China map a tenth of its time: the 2D refine stage balances after each
-/// of its passes, and the repair rerun does it all again.)
+/// every call cost the China map 0.17 s of its 1.16 s of CPU: the 2D refine stage balances
+/// after each of its passes, and the repair rerun does it all again.)
 #[derive(Resource, Debug, Default)]
 pub struct SplitSinceBalance {
     pub(crate) leaves: Vec<CellKey>,

@@ -931,7 +931,7 @@ pub fn minimize_quadtree(world: &mut World) -> Result {
         // construction only: two circles 2% apart at 1e-4 12.87° -> 15.58°, S band at 1e-3
         // 18.23° -> 15.99°, the rest unchanged.
         // Each pass visits only the cells of its colour that may slide (a pass over every
-        // leaf was a tenth of the stage on the China map), and marks dirty the cells that read
+        // leaf was a seventh of the stage on the China map), and marks dirty the cells that read
         // a moved choice across an edge.
         let mut sliding: [Vec<u32>; SLIDE_COLOURS] = Default::default();
         for (i, c) in cells.iter().enumerate() {
