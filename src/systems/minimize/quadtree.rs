@@ -935,7 +935,7 @@ pub fn minimize_quadtree(world: &mut World) -> Result {
         // a moved choice across an edge.
         let mut sliding: [Vec<u32>; SLIDE_COLOURS] = Default::default();
         for (i, c) in cells.iter().enumerate() {
-            if c.class == CellClass::Boundary && !(first[i].sight == Sight::Blind && !repair) {
+            if c.class == CellClass::Boundary && (repair || first[i].sight != Sight::Blind) {
                 sliding[slide_colour(c.key)].push(i as u32);
             }
         }
