@@ -4,8 +4,10 @@
 //!
 //! # Contract
 //!
-//! - Reads: [`Domain`] (the dimension), the leaves and [`CellIndex`].
-//! - Writes: splits leaves as the refine stage does (same components, same index).
+//! - Reads: [`Domain`] (the dimension), the leaves and [`CellIndex`]; [`SplitSinceBalance`],
+//!   the leaves split since the tree was last balanced (without it, every leaf is looked at).
+//! - Writes: splits leaves as the refine stage does (same components, same index); leaves an
+//!   empty [`SplitSinceBalance`] that [`split_leaves`] fills until the next balance.
 //! - Checked after the stage ([`contract`]): the refine stage's contract, and no two touching
 //!   leaves more than one level apart.
 
