@@ -387,6 +387,24 @@ impl Curve {
         &self.points[self.loop_starts[k] as usize..self.loop_starts[k + 1] as usize]
     }
 
+    /// How deep `p` lies inside loop `k` alone (even-odd over its own segments): its distance
+    /// to the loop when the loop encloses it, else 0.
+    pub fn depth_in_loop(&self, k: usize, p: DVec2) -> f64 {
+        let segments =
+            &self.segments[self.loop_starts[k] as usize..self.loop_starts[k + 1] as usize];
+        let crossings = segments
+            .iter()
+            .filter(|&&s| ray_crosses(p, &self.points, s))
+            .count();
+        if crossings % 2 == 0 {
+            return 0.0;
+        }
+        segments
+            .iter()
+            .map(|&[a, b]| distance_to_segment(p, self.points[a as usize], self.points[b as usize]))
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Length of the bounding-box diagonal.
     pub fn diagonal(&self) -> f64 {
         (self.max - self.min).length()

@@ -38,6 +38,8 @@ pub fn refine_quadtree(world: &mut World) -> Result {
         .map(|c| c.0.clone())
         .unwrap_or_default();
     let cut_target = settings.tolerance * curve.diagonal();
+    let loop_boxes = loop_boxes(&curve);
+    let finest = domain.root_size / (1u64 << topology_limit) as f64;
     let crowded = |key: crate::components::CellKey, segments: &[u32]| {
         if key.level < min_level {
             return min_split.splits(key);
@@ -72,8 +74,23 @@ pub fn refine_quadtree(world: &mut World) -> Result {
                 p.cmpge(lo).all() && p.cmple(hi).all()
             }
         };
+        // The sides of a tip narrower than the finest cell wherever they cross this one stay
+        // one piece: no refinement separates them. Along a tip of angle θ the cells that see
+        // both sides span about 1/θ cells at every level, so a spike of 0.01° (Sudan) was
+        // refined along its whole length to the topology limit, never resolved.
+        let centre = (lo + hi) * 0.5;
+        let reach_of_cell = size * std::f64::consts::FRAC_1_SQRT_2;
+        let unresolvable = |i: u32| {
+            let half_tip = ((180.0 - curve.turn_deg[i as usize]).max(0.0) * 0.5).to_radians();
+            let far = (curve.points[i as usize] - centre).length() + reach_of_cell;
+            2.0 * far * half_tip.sin() < finest
+        };
         let apex = glam::DVec2::splat(size * APEX_REACH);
-        if crowded_sample || curve_pieces(curve, segments, within(lo - apex, hi + apex)) > 1 {
+        let near_cell = within(lo - apex, hi + apex);
+        if crowded_sample
+            || curve_pieces(curve, segments, |i| near_cell(i) || unresolvable(i)) > 1
+            || hides_a_loop(curve, &loop_boxes, domain.origin.truncate(), size, segments)
+        {
             return true;
         }
         // Grid points move by up to half their cell towards the curve: two pieces within
@@ -83,9 +100,10 @@ pub fn refine_quadtree(world: &mut World) -> Result {
         thread_local! {
             static NEAR: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
         }
+        let near_box = within(near_lo, near_hi);
         NEAR.with_borrow_mut(|near| {
             curve.segments_in_box(near_lo, near_hi, near);
-            curve_pieces(curve, near, within(near_lo, near_hi)) > 1
+            curve_pieces(curve, near, |i| near_box(i) || unresolvable(i)) > 1
         })
     };
     // Balancing splits cells that the rule did not look at, and a quarter of a cell can see
@@ -109,11 +127,72 @@ pub fn refine_quadtree(world: &mut World) -> Result {
     Ok(())
 }
 
+/// The bounding box of each loop of `curve`.
+fn loop_boxes(curve: &crate::geometry::curve::Curve) -> Vec<(glam::DVec2, glam::DVec2)> {
+    (0..curve.loop_starts.len() - 1)
+        .map(|k| {
+            curve.loop_points(k).iter().fold(
+                (glam::DVec2::INFINITY, glam::DVec2::NEG_INFINITY),
+                |(lo, hi), &p| (lo.min(p), hi.max(p)),
+            )
+        })
+        .collect()
+}
+
+/// Does a loop among `segments` (a cell's) risk vanishing from the mesh: narrower than two
+/// cells of this `size` (and at most [`SMALL_LOOP_CELLS`] long), with no grid point of this
+/// level deep inside it (farther than a quarter of a cell from it, so that adjust neither
+/// snaps nor pushes it out)? Such a loop makes no sign change at any corner: a small island
+/// inside one cell (Fiji's at -180°) was lost whole. Splitting the cells around it until a
+/// grid point falls inside keeps it. Grid points lie on the lattice of the finest cells around,
+/// so the lattice of this level is what the cell's corners and its neighbours' can be.
+fn hides_a_loop(
+    curve: &crate::geometry::curve::Curve,
+    loop_boxes: &[(glam::DVec2, glam::DVec2)],
+    origin: glam::DVec2,
+    size: f64,
+    segments: &[u32],
+) -> bool {
+    let mut loops: SmallVec<[u32; 4]> = SmallVec::new();
+    for &s in segments {
+        let k = curve.segment_loop[s as usize];
+        if !loops.contains(&k) {
+            loops.push(k);
+        }
+    }
+    loops.into_iter().any(|k| {
+        let (lo, hi) = loop_boxes[k as usize];
+        let extent = hi - lo;
+        if extent.min_element() >= 2.0 * size || extent.max_element() > SMALL_LOOP_CELLS * size {
+            return false;
+        }
+        let first = ((lo - origin) / size).ceil();
+        let last = ((hi - origin) / size).floor();
+        let mut y = first.y;
+        while y <= last.y {
+            let mut x = first.x;
+            while x <= last.x {
+                let p = origin + glam::DVec2::new(x, y) * size;
+                if curve.depth_in_loop(k as usize, p) > 0.25 * size {
+                    return false;
+                }
+                x += 1.0;
+            }
+            y += 1.0;
+        }
+        true
+    })
+}
+
+/// A loop longer than this many cells is left to the topology rule (its two sides are two
+/// pieces of curve in the cells along it), so [`hides_a_loop`] looks at few grid points.
+const SMALL_LOOP_CELLS: f64 = 8.0;
+
 /// Two segments of a cell that meet within this fraction of its side beyond it are one piece
 /// ([`refine_quadtree`]): a tip that pokes in by less is cut there, and refining for it would
 /// only move the problem to the finer cell beside the apex. Half a cell let a slim star's tip
 /// a quarter cell beyond the side cross the cell twice (an open boundary).
-const APEX_REACH: f64 = 0.125;
+pub const APEX_REACH: f64 = 0.125;
 
 /// At most this many refine passes over balanced leaves (two settle every input measured).
 const BALANCED_PASSES: usize = 8;

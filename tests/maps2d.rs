@@ -1,0 +1,92 @@
+//! Failure classes found by an outside check on real maps (Natural Earth countries), each
+//! reproduced on a made-up polygon: a spike far narrower than any cell and an island smaller
+//! than a cell. Every mesh is
+//! checked for validity; polygon corners are outside the smooth assumption, so no angle bound
+//! is asserted.
+
+use dcmesh::{Contour, Options, RegionSelection, tri};
+use glam::DVec2;
+
+fn options(max_level: u8, quality: bool) -> Options {
+    Options {
+        region: RegionSelection::Both,
+        max_level,
+        quality,
+        ..Options::tri()
+    }
+}
+
+fn polygon(points: &[(f64, f64)]) -> Contour {
+    let points: Vec<DVec2> = points.iter().map(|&(x, y)| DVec2::new(x, y)).collect();
+    Contour::polygon(&points)
+}
+
+/// The unit square, with a spike of about 0.01° and length 0.58 on its right side when
+/// `spiked` (Sudan's outline has two such spikes).
+fn square(spiked: bool) -> Contour {
+    if spiked {
+        polygon(&[
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (1.0, 0.45),
+            (1.5, 0.75),
+            (1.0, 0.4501),
+            (1.0, 1.0),
+            (0.0, 1.0),
+        ])
+    } else {
+        polygon(&[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)])
+    }
+}
+
+/// Along a tip of angle θ the cells that see both its sides span about 1/θ cells at every
+/// level. Before, a spike of 0.01° was refined along its whole length to the topology limit
+/// (`max_level` + 6) without ever being resolved (it is narrower than the finest cell): at
+/// level 7, 67,059 triangles for the square's 256 (Sudan: 3.5k -> 119k). Sides of a tip that
+/// the finest cell cannot separate now count as one piece; what is left is the size rule at
+/// the spike's base (its two corners 1e-4 apart) and the cut corners (1,110 triangles).
+#[test]
+fn a_spike_narrower_than_the_finest_cell_is_not_refined_along_its_length() {
+    for quality in [false, true] {
+        let options = options(7, quality);
+        let plain = tri::mesh_contours(&[square(false)], &options).unwrap();
+        let spiked = tri::mesh_contours(&[square(true)], &options).unwrap();
+        spiked.check().assert_valid();
+        println!(
+            "quality {quality}: square {} triangles, with the spike {}",
+            plain.mesh.len(),
+            spiked.mesh.len()
+        );
+        assert!(
+            spiked.mesh.len() < 8 * plain.mesh.len(),
+            "{} triangles with the spike, {} without",
+            spiked.mesh.len(),
+            plain.mesh.len()
+        );
+    }
+}
+
+/// An island of side 0.02 beside a square of side 10: at level 7 the cells there are 0.14
+/// wide, no grid point fell inside the island and it vanished (Hausdorff 17% of the diagonal;
+/// Fiji's island at -180° alike, 99%). The cells around a loop without a grid point inside it
+/// are now split until one is.
+#[test]
+fn an_island_smaller_than_a_cell_is_kept() {
+    let big = polygon(&[(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]);
+    let island = polygon(&[(12.0, 12.0), (12.02, 12.0), (12.02, 12.02), (12.0, 12.02)]);
+    for quality in [false, true] {
+        let result = tri::mesh_contours(&[big.clone(), island.clone()], &options(7, quality))
+            .unwrap_or_else(|e| panic!("quality {quality}: {e}"));
+        result.check().assert_valid();
+        let hausdorff = result.hausdorff_rel();
+        println!(
+            "quality {quality}: {} triangles, Hausdorff {hausdorff:.2e}",
+            result.mesh.len()
+        );
+        assert!(
+            hausdorff < 1e-3,
+            "Hausdorff {hausdorff:.2e}: the island was lost"
+        );
+    }
+}
+
