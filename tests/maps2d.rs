@@ -1,10 +1,10 @@
 //! Failure classes found by an outside check on real maps (Natural Earth countries), each
-//! reproduced on a made-up polygon: a spike far narrower than any cell and an island smaller
-//! than a cell. Every mesh is
+//! reproduced on a made-up polygon: a spike far narrower than any cell, an island smaller than
+//! a cell, and acute corners whose first mesh needed the shifted-box retry. Every mesh is
 //! checked for validity; polygon corners are outside the smooth assumption, so no angle bound
 //! is asserted.
 
-use dcmesh::{Contour, Options, RegionSelection, tri};
+use dcmesh::{Contour, Options, RegionSelection, mesher, tri};
 use glam::DVec2;
 
 fn options(max_level: u8, quality: bool) -> Options {
@@ -90,3 +90,43 @@ fn an_island_smaller_than_a_cell_is_kept() {
     }
 }
 
+/// A star with `n` points on the unit circle, turned by `turn` radians and moved by `shift`
+/// along x; its inner corners lie on the circle of radius `inner`.
+fn star(n: usize, inner: f64, turn: f64, shift: f64) -> Contour {
+    let points: Vec<(f64, f64)> = (0..2 * n)
+        .map(|i| {
+            let r = if i % 2 == 0 { 1.0 } else { inner };
+            let t = turn + std::f64::consts::PI * i as f64 / n as f64;
+            (shift + r * t.cos(), r * t.sin())
+        })
+        .collect();
+    polygon(&points)
+}
+
+/// Stars whose first mesh was invalid (found among 800 random stars and notched squares at
+/// level 10; Bolivia and Uzbekistan alike), run here without the shifted-box retry. Two causes:
+/// a minimizer taken on a corner snapped onto the far side of a tip whose apex lies half a
+/// cell beyond the cell joined both sides' triangles (now only snapped points on the cell's
+/// own piece of curve are candidates), and a tip whose apex lies just beyond the cell snapped
+/// the corners of that side onto its two sides, whose triangle the centroid rule gave to the
+/// tip, pinching the minimizer (now the triangle takes its neighbours' region there).
+#[test]
+fn acute_tips_mesh_on_the_first_run() {
+    let shapes = [
+        (star(7, 0.2485, 0.3438, 0.1734), 1e-3, false),
+        (star(7, 0.1570, 0.4576, 0.1728), 1e-4, false),
+        (star(5, 0.4188, 0.9547, 0.1837), 1e-4, false),
+        (star(7, 0.4316, 0.3742, 0.0139), 1e-4, true),
+    ];
+    for (k, (shape, tolerance, quality)) in shapes.iter().enumerate() {
+        let options = Options {
+            tolerance: *tolerance,
+            ..options(10, *quality)
+        };
+        let curve = tri::curve_from_contours(std::slice::from_ref(shape), &options).unwrap();
+        let mut pipeline = tri::pipeline(curve, &options).unwrap();
+        let result = mesher::run::<3>(&mut pipeline, &options).unwrap();
+        let check = result.check();
+        assert!(check.is_valid(), "shape {k}: {:?}", check.problems());
+    }
+}

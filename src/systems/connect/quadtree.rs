@@ -27,7 +27,7 @@ use crate::geometry::angles::orient2;
 use crate::systems::GridSample;
 use crate::systems::adjust::GridTable;
 use crate::systems::minimize::CellClass;
-use crate::systems::minimize::quadtree::{QuadCells, on_vertex};
+use crate::systems::minimize::quadtree::{QuadCells, is_sign_change, on_vertex};
 use crate::systems::quality::quadtree::fast_score_2d;
 
 /// What connect needs of a cell's minimizers: (position, vertex) of the primary one and of the
@@ -81,6 +81,70 @@ pub fn split_partner(
     split.then_some(other)
 }
 
+/// The region of each polygon edge's fan triangle when the centroid rule for edges with both
+/// ends snapped would pinch the minimizer `m` of a boundary cell (its triangles change region
+/// more than twice around it), with those edges taking the region of the triangles on both
+/// sides of them instead; `None` when nothing is pinched or that does not help. A tip whose
+/// apex lies just beyond the cell (within [`APEX_REACH`](crate::systems::refine::quadtree::APEX_REACH),
+/// so one piece) snaps the corners of that side onto its two sides; the triangle over them
+/// then lies in the tip, while the minimizer on one side also joins the sign-change triangles
+/// of both sides (Uzbekistan at level 10 needed the shifted-box retry for it). Only meshes that
+/// would be invalid change.
+fn unpinched_regions(
+    samples: &[GridSample],
+    m: DVec3,
+    class: CellClass,
+    region: impl Fn(usize) -> u32,
+) -> Option<SmallVec<[u32; 8]>> {
+    let n = samples.len();
+    if class != CellClass::Boundary || samples.iter().any(|s| s.position == m) {
+        return None;
+    }
+    let both_snapped = |k: usize| samples[k].sign.is_zero() && samples[(k + 1) % n].sign.is_zero();
+    let mut regions: SmallVec<[u32; 8]> = (0..n).map(&region).collect();
+    // The regions met going around m: a sign-change edge gives its two ends' regions.
+    let changes = |regions: &[u32]| {
+        let ring: SmallVec<[u32; 16]> = (0..n)
+            .flat_map(|k| {
+                let (a, b) = (&samples[k], &samples[(k + 1) % n]);
+                if is_sign_change(a, b) {
+                    [a.sign.label(), b.sign.label()].into_iter().take(2)
+                } else {
+                    [regions[k], regions[k]].into_iter().take(1)
+                }
+            })
+            .collect();
+        (0..ring.len())
+            .filter(|&i| ring[i] != ring[(i + 1) % ring.len()])
+            .count()
+    };
+    if changes(&regions) <= 2 {
+        return None;
+    }
+    let before = regions.clone();
+    let side_of = |k: usize, first: bool| {
+        let (a, b) = (&samples[k], &samples[(k + 1) % n]);
+        if is_sign_change(a, b) {
+            if first {
+                a.sign.label()
+            } else {
+                b.sign.label()
+            }
+        } else {
+            before[k]
+        }
+    };
+    let mut changed = false;
+    for k in (0..n).filter(|&k| both_snapped(k)) {
+        let (previous, next) = (side_of((k + n - 1) % n, false), side_of((k + 1) % n, true));
+        if previous == next && regions[k] != previous {
+            regions[k] = previous;
+            changed = true;
+        }
+    }
+    (changed && changes(&regions) <= 2).then_some(regions)
+}
+
 /// Builds all triangles and the vertex array.
 pub fn connect_quadtree(world: &mut World) -> Result {
     QuadCells::refresh(world);
@@ -127,7 +191,7 @@ pub fn connect_quadtree(world: &mut World) -> Result {
                 let samples = cell.samples(grid);
                 let n = samples.len();
                 let mask = if extra.is_some() { mask } else { 0 };
-                let edge_region = |k: usize, apex: DVec3| {
+                let centroid_region = |k: usize, apex: DVec3| {
                     let (a, b) = (&samples[k], &samples[(k + 1) % n]);
                     match (a.sign, b.sign, cell.class) {
                         (Sign::OnBoundary, Sign::OnBoundary, CellClass::Uniform(s)) => s.label(),
@@ -136,6 +200,18 @@ pub fn connect_quadtree(world: &mut World) -> Result {
                         }
                         (Sign::OnBoundary, s, _) | (s, _, _) => s.label(),
                     }
+                };
+                let unpinched = (mask == 0 && curve.touching().is_none())
+                    .then(|| {
+                        unpinched_regions(&samples, apexes_of_cell.0.0, cell.class, |k| {
+                            centroid_region(k, apexes_of_cell.0.0)
+                        })
+                    })
+                    .flatten();
+                let edge_region = |k: usize, apex: DVec3| {
+                    unpinched
+                        .as_ref()
+                        .map_or_else(|| centroid_region(k, apex), |r| r[k])
                 };
                 for k in 0..n {
                     let (a, b) = (samples[k], samples[(k + 1) % n]);

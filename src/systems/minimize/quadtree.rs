@@ -27,6 +27,7 @@ use smallvec::SmallVec;
 use crate::components::{BoundaryPiece, Cell, CellKey, GridKey, Sign};
 use crate::geometry::curve::Curve;
 use crate::resources::{CellIndex, CurveInput, CutCorners, Domain, RefineRequests};
+use crate::systems::refine::quadtree::APEX_REACH;
 
 use crate::geometry::angles::orient2;
 use crate::systems::adjust::GridTable;
@@ -789,10 +790,46 @@ fn slide(
     let n = samples.len();
     if (0..n).any(|k| samples[k].sign.is_zero() && samples[(k + 1) % n].sign.is_zero()) {
         for s in samples.iter().filter(|s| s.sign.is_zero()) {
-            consider(s.position);
+            if on_cell_piece(curve, segments, s.position.truncate(), center, size) {
+                consider(s.position);
+            }
         }
     }
     best.1
+}
+
+/// Does `p` (a snapped point) lie on the cell's own piece of curve: on one of its `segments`,
+/// or on the segment before or after one where the two join near the cell (as the refine
+/// rule joins them, [`APEX_REACH`])? Corners snapped onto the other side of a tip whose apex
+/// lies beyond the cell are not: a minimizer there joined the sign-change triangles of the
+/// cell's own piece to the far side, and the regions met at that point (Bolivia at level 10
+/// needed the shifted-box retry for it). With no segment in the cell every snapped point
+/// stays a candidate.
+fn on_cell_piece(curve: &Curve, segments: &[u32], p: DVec2, center: DVec3, size: f64) -> bool {
+    if segments.is_empty() {
+        return true;
+    }
+    let eps = size * 1e-9;
+    let on = |s: u32| {
+        let (a, b) = curve.segment(s);
+        crate::geometry::curve::distance_to_segment(p, a, b) <= eps
+    };
+    let reach = size * (0.5 + APEX_REACH);
+    let near = |i: u32| {
+        let q = curve.points[i as usize] - center.truncate();
+        q.x.abs() <= reach && q.y.abs() <= reach
+    };
+    segments.iter().any(|&s| {
+        on(s)
+            || {
+                let next = curve.next_segment(s);
+                on(next) && near(curve.segments[s as usize][1])
+            }
+            || {
+                let previous = curve.previous_segment(s);
+                on(previous) && near(curve.segments[s as usize][0])
+            }
+    })
 }
 
 /// For a cell that sees no curve point: every point is a candidate, and leximin order prefers
