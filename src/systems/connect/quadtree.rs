@@ -27,7 +27,7 @@ use crate::geometry::angles::orient2;
 use crate::systems::GridSample;
 use crate::systems::adjust::GridTable;
 use crate::systems::minimize::CellClass;
-use crate::systems::minimize::quadtree::{QuadCells, is_sign_change, on_vertex};
+use crate::systems::minimize::quadtree::{QuadCells, is_inner, is_sign_change, on_vertex};
 use crate::systems::quality::quadtree::fast_score_2d;
 
 /// What connect needs of a cell's minimizers: (position, vertex) of the primary one and of the
@@ -70,7 +70,8 @@ pub fn split_partner(
 ) -> Option<DVec3> {
     let other = other?;
     let (p, q) = (a.position, b.position);
-    if a.sign.is_zero() == b.sign.is_zero() || [p, q].contains(&other) || [p, q].contains(&apex) {
+    let one_side = a.sign.is_zero() != b.sign.is_zero() || is_inner(a, b);
+    if !one_side || [p, q].contains(&other) || [p, q].contains(&apex) {
         return None;
     }
     let split = if a.key < b.key {
@@ -242,7 +243,7 @@ pub fn connect_quadtree(world: &mut World) -> Result {
                         continue;
                     }
                     let (apex, apex_id) = edge_apex(apexes_of_cell, k);
-                    if a.sign.is_zero() != b.sign.is_zero()
+                    if !(a.sign.is_zero() && b.sign.is_zero())
                         && let Some(other) = cell.across(k)
                         && let Some(j) = (0..cells[other].len as usize).find(|&j| {
                             let p = &cells[other].polygon;

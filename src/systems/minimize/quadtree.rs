@@ -137,8 +137,9 @@ pub struct QuadCell {
     pub polygon: [u32; 8],
     /// Side of the cell each polygon edge (from vertex k to k + 1) lies on.
     pub sides: [Side; 8],
-    /// For a sign-change edge or an edge with one end snapped, the index in
-    /// [`QuadCells::cells`] of the cell across it; `u32::MAX` otherwise.
+    /// For a sign-change edge, an edge with one end snapped or an inner edge beside a
+    /// boundary cell, the index in [`QuadCells::cells`] of the cell across it; `u32::MAX`
+    /// otherwise.
     pub across: [u32; 8],
     /// The boundary primitives of the cell.
     pub primitives: SmallVec<[u32; 6]>,
@@ -154,7 +155,8 @@ impl QuadCell {
             .collect()
     }
 
-    /// The cell across polygon edge k, if that edge changes sign or has one end snapped.
+    /// The cell across polygon edge k, if that edge changes sign, has one end snapped or is
+    /// an inner edge beside a boundary cell.
     #[inline]
     pub fn across(&self, k: usize) -> Option<usize> {
         (self.across[k] != NONE).then_some(self.across[k] as usize)
@@ -227,7 +229,44 @@ impl QuadCells {
                 })
                 .collect()
         };
+        let mut cells: Vec<QuadCell> = cells;
+        mirror_inner_edges(&mut cells, world.resource::<GridTable>());
         world.insert_resource(QuadCells { cells, generation });
+    }
+}
+
+/// True when the polygon edge from `a` to `b` has both ends on one side (neither snapped).
+#[inline]
+pub fn is_inner(a: &GridSample, b: &GridSample) -> bool {
+    !a.sign.is_zero() && a.sign == b.sign
+}
+
+/// A boundary cell knows the cell across each of its inner edges ([`build_cell`]); the cell
+/// across learns it too, so that both decide the split on the diagonal
+/// ([`split_partner`]) alike.
+fn mirror_inner_edges(cells: &mut [QuadCell], grid: &GridTable) {
+    let sign = |slot: u32| &grid.samples[slot as usize];
+    let mut links: Vec<(usize, u32, u32, u32)> = Vec::new();
+    for (i, c) in cells.iter().enumerate() {
+        if c.class != CellClass::Boundary {
+            continue;
+        }
+        let n = c.len as usize;
+        for k in 0..n {
+            let (a, b) = (c.polygon[k], c.polygon[(k + 1) % n]);
+            if let Some(j) = c.across(k)
+                && is_inner(sign(a), sign(b))
+            {
+                links.push((j, b, a, i as u32));
+            }
+        }
+    }
+    for (j, from, to, i) in links {
+        let c = &mut cells[j];
+        let n = c.len as usize;
+        if let Some(e) = (0..n).find(|&e| c.polygon[e] == from && c.polygon[(e + 1) % n] == to) {
+            c.across[e] = i;
+        }
     }
 }
 
@@ -272,7 +311,10 @@ fn build_cell(
     for k in 0..len {
         let next = (k + 1) % len;
         let (a, b) = (sample(k), sample(next));
-        if is_sign_change(a, b) || a.sign.is_zero() != b.sign.is_zero() {
+        if is_sign_change(a, b)
+            || a.sign.is_zero() != b.sign.is_zero()
+            || (class == CellClass::Boundary && is_inner(a, b))
+        {
             neighbours[k] = across(key, sides[k], keys[k], keys[next])
                 .and_then(|p| index.leaf_at(p, key.level))
                 .and_then(|(_, e)| slot_of.get(e.index_u32() as usize).copied())
