@@ -182,10 +182,13 @@ pub enum Rule {
     /// An inner edge coned to a cell's minimizer taken on a snapped point of its polygon
     /// (three grid points).
     InnerOnSnapped,
+    /// An inner edge beside a boundary cell, split on the diagonal of its two cells'
+    /// minimizers.
+    InnerSplit,
 }
 
 impl Rule {
-    pub const ALL: [Rule; 7] = [
+    pub const ALL: [Rule; 8] = [
         Rule::InnerCentre,
         Rule::InnerBoundary,
         Rule::SignChange,
@@ -193,6 +196,7 @@ impl Rule {
         Rule::Filler,
         Rule::SnappedSplit,
         Rule::InnerOnSnapped,
+        Rule::InnerSplit,
     ];
 
     pub fn name(self) -> &'static str {
@@ -204,6 +208,7 @@ impl Rule {
             Rule::Filler => "filler (m, m', v)",
             Rule::SnappedSplit => "edge with one end snapped, split",
             Rule::InnerOnSnapped => "inner edge, minimizer on a snapped point",
+            Rule::InnerSplit => "inner edge, split",
         }
     }
 }
@@ -362,25 +367,34 @@ pub fn run_cut_with(
             .map(|c| &c.polygon[..c.len as usize])
     };
     // A triangle (v, m, m') of two cells' minimizers: the split of an edge with one end
-    // snapped when v or the edge's other end (a neighbour of v in both polygons) is snapped.
-    let splits_snapped_edge =
-        |element: [u32; 3], grid_points: u32, a: &Minimizer, b: &Minimizer| {
-            let Some(&v) = element.iter().find(|&&v| v < grid_points) else {
-                return false;
-            };
-            let (Some(p), Some(q)) = (polygon_of(a.cell), polygon_of(b.cell)) else {
-                return false;
-            };
-            let around = |p: &[u32]| -> Vec<u32> {
-                let n = p.len();
-                p.iter()
-                    .position(|&s| s == v)
-                    .map_or(Vec::new(), |i| vec![p[(i + 1) % n], p[(i + n - 1) % n]])
-            };
-            let shared = around(p).into_iter().filter(|u| around(q).contains(u));
-            let snapped = |s: u32| grid.samples[s as usize].sign.is_zero();
-            snapped(v) || shared.into_iter().any(snapped)
+    // snapped when v or the edge's other end (a neighbour of v in both polygons) is snapped,
+    // of an inner edge when that end is on v's side, else a sign-change edge's.
+    let split_rule = |element: [u32; 3], grid_points: u32, a: &Minimizer, b: &Minimizer| {
+        let Some(&v) = element.iter().find(|&&v| v < grid_points) else {
+            return Rule::SignChange;
         };
+        let (Some(p), Some(q)) = (polygon_of(a.cell), polygon_of(b.cell)) else {
+            return Rule::SignChange;
+        };
+        let around = |p: &[u32]| -> Vec<u32> {
+            let n = p.len();
+            p.iter()
+                .position(|&s| s == v)
+                .map_or(Vec::new(), |i| vec![p[(i + 1) % n], p[(i + n - 1) % n]])
+        };
+        let shared: Vec<u32> = around(p)
+            .into_iter()
+            .filter(|u| around(q).contains(u))
+            .collect();
+        let sign = |s: u32| grid.samples[s as usize].sign;
+        if sign(v).is_zero() || shared.iter().any(|&u| sign(u).is_zero()) {
+            Rule::SnappedSplit
+        } else if shared.iter().any(|&u| sign(u) == sign(v)) {
+            Rule::InnerSplit
+        } else {
+            Rule::SignChange
+        }
+    };
     let boundary = world.resource::<crate::resources::CurveInput>().0.clone();
     let distance = move |p: DVec3| boundary.distance3(p);
     let (lo, hi) = domain.bounds();
@@ -403,7 +417,7 @@ pub fn run_cut_with(
             [m] if m.on_boundary => Rule::InnerBoundary,
             [_] => Rule::InnerCentre,
             [a, b] if a.cell == b.cell => Rule::Filler,
-            [a, b] if splits_snapped_edge(*element, grid_points, a, b) => Rule::SnappedSplit,
+            [a, b] => split_rule(*element, grid_points, a, b),
             _ => Rule::SignChange,
         };
         let angles = triangle_angles(points[0], points[1], points[2]);

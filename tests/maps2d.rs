@@ -130,3 +130,30 @@ fn acute_tips_mesh_on_the_first_run() {
         assert!(check.is_valid(), "shape {k}: {:?}", check.problems());
     }
 }
+
+/// A sharp corner is the minimizer of its cell wherever it falls; one close to a side of its
+/// cell whose ends are on one side made the fan triangle over that side flat (Russia without
+/// the quality stage: 0.48° / 179.01°). Such an inner edge may now be split on the diagonal of
+/// the two cells' minimizers, as an edge with one end snapped. Construction alone at level 7:
+/// these stars were 4.62° / 161.88° and 1.32° / 177.07° before, 21.94° / 123.34° and
+/// 14.22° / 123.26° after (150 random stars: worst 1.32° / 177.07° -> 2.88° / 154.92°, angles
+/// outside the target 636 -> 429).
+#[test]
+fn a_corner_near_a_cell_side_makes_no_flat_fan_triangle() {
+    let shapes = [
+        (star(4, 0.1624, 0.5908, 0.1163), 1e-3),
+        (star(6, 0.4481, 0.8150, 0.1292), 1e-3),
+    ];
+    for (k, (shape, tolerance)) in shapes.iter().enumerate() {
+        let options = Options {
+            tolerance: *tolerance,
+            ..options(7, false)
+        };
+        let result = tri::mesh_contours(std::slice::from_ref(shape), &options).unwrap();
+        result.check().assert_valid();
+        let report = result.report();
+        let (min, max) = (report.angle_min_deg.unwrap(), report.angle_max_deg.unwrap());
+        println!("star {k}: {min:.2}° / {max:.2}°");
+        assert!(min > 10.0 && max < 150.0, "star {k}: {min:.2}° / {max:.2}°");
+    }
+}
