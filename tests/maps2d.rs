@@ -135,8 +135,8 @@ fn acute_tips_mesh_on_the_first_run() {
 /// cell whose ends are on one side made the fan triangle over that side flat (Russia without
 /// the quality stage: 0.48° / 179.01°). Such an inner edge may now be split on the diagonal of
 /// the two cells' minimizers, as an edge with one end snapped. Construction alone at level 7:
-/// these stars were 4.62° / 161.88° and 1.32° / 177.07° before, 21.94° / 123.34° and
-/// 14.22° / 123.26° after (150 random stars: worst 1.32° / 177.07° -> 2.88° / 154.92°, angles
+/// these stars were 4.62° / 161.89° and 1.27° / 177.18° before, 21.94° / 121.99° and
+/// 14.21° / 123.25° after (150 random stars: worst 1.32° / 177.07° -> 2.88° / 154.92°, angles
 /// outside the target 636 -> 429).
 #[test]
 fn a_corner_near_a_cell_side_makes_no_flat_fan_triangle() {
@@ -155,5 +155,29 @@ fn a_corner_near_a_cell_side_makes_no_flat_fan_triangle() {
         let (min, max) = (report.angle_min_deg.unwrap(), report.angle_max_deg.unwrap());
         println!("star {k}: {min:.2}° / {max:.2}°");
         assert!(min > 10.0 && max < 150.0, "star {k}: {min:.2}° / {max:.2}°");
+    }
+}
+
+/// A grid point snapped beside a sharp corner (the corner is its cell's minimizer) made an
+/// edge of a fraction of a cell and slivers around it; within a quarter of its grid size of
+/// the corner it now snaps onto the corner. Construction alone at level 7: these stars were
+/// 11.49° and 3.46° at their worst before, 25.31° and 15.53° after (150 random stars: angles
+/// outside the target 429 -> 376).
+#[test]
+fn a_point_snapped_beside_a_corner_goes_onto_it() {
+    let shapes = [
+        star(4, 0.2679, 0.1811, 0.2331),
+        star(5, 0.5902, 0.9363, 0.0044),
+    ];
+    for (k, shape) in shapes.iter().enumerate() {
+        let options = Options {
+            tolerance: 1e-4,
+            ..options(7, false)
+        };
+        let result = tri::mesh_contours(std::slice::from_ref(shape), &options).unwrap();
+        result.check().assert_valid();
+        let min = result.report().angle_min_deg.unwrap();
+        println!("star {k}: {min:.2}°");
+        assert!(min > 14.0, "star {k}: {min:.2}°");
     }
 }

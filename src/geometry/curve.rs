@@ -405,6 +405,25 @@ impl Curve {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// The nearest of the ends of `segments` that `keep` accepts closer than `radius` to `p`.
+    pub fn point_within(
+        &self,
+        p: DVec3,
+        radius: f64,
+        segments: &[u32],
+        keep: impl Fn(u32) -> bool,
+    ) -> Option<DVec3> {
+        segments
+            .iter()
+            .flat_map(|&s| self.segments[s as usize])
+            .filter(|&i| keep(i))
+            .map(|i| self.points[i as usize].extend(0.0))
+            .map(|j| (j.distance(p), j))
+            .filter(|&(d, _)| d <= radius)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, j)| j)
+    }
+
     /// Length of the bounding-box diagonal.
     pub fn diagonal(&self) -> f64 {
         (self.max - self.min).length()

@@ -71,6 +71,11 @@ pub trait Boundary: Send + Sync + 'static {
     fn junction_within(&self, _p: DVec3, _radius: f64, _primitives: &[u32]) -> Option<DVec3> {
         None
     }
+    /// The nearest sharp corner of the input closer than `radius` to `p`, among the ends of
+    /// `primitives` (none in 3D).
+    fn corner_within(&self, _p: DVec3, _radius: f64, _primitives: &[u32]) -> Option<DVec3> {
+        None
+    }
     /// The interface group of every primitive (from 0) and the groups' names: one per
     /// component (`interface`, or `interface_1`, `interface_2`, … with several), and with
     /// touching loops one more per pair sharing edges (`interface_1_2`: loops 1 and 2).
@@ -160,15 +165,11 @@ impl Boundary for curve::Curve {
 
     fn junction_within(&self, p: DVec3, radius: f64, primitives: &[u32]) -> Option<DVec3> {
         self.touching()?;
-        primitives
-            .iter()
-            .flat_map(|&s| self.segments[s as usize])
-            .filter(|&i| self.is_junction(i))
-            .map(|i| self.points[i as usize].extend(0.0))
-            .map(|j| (j.distance(p), j))
-            .filter(|&(d, _)| d <= radius)
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, j)| j)
+        self.point_within(p, radius, primitives, |i| self.is_junction(i))
+    }
+
+    fn corner_within(&self, p: DVec3, radius: f64, primitives: &[u32]) -> Option<DVec3> {
+        self.point_within(p, radius, primitives, |i| self.is_corner(i))
     }
 
     fn interface_groups(&self) -> (Vec<u32>, Vec<String>) {

@@ -228,20 +228,31 @@ pub fn adjusted(
     if !on_root_box && let Some(j) = boundary.junction_within(original, grid * 0.5, candidates) {
         return (j, Sign::OnBoundary);
     }
-    adjusted_to_boundary(boundary, original, grid, on_root_box, candidates)
+    adjusted_to_boundary(boundary, original, grid, on_root_box, candidates, true)
 }
 
-/// [`adjusted`] by the distance rule alone.
+/// How close to a sharp corner of the input (in grid sizes) a snapped point goes onto the
+/// corner itself. The corner is its cell's minimizer, so a snapped point beside it made an
+/// edge of a fraction of a cell and slivers around it (Mali without the quality stage: a
+/// point snapped 0.12 cells from a corner, 3.08°).
+pub const CORNER_SNAP: f64 = 0.25;
+
+/// [`adjusted`] by the distance rule alone; a snapped point within [`CORNER_SNAP`] of a sharp
+/// corner goes onto it when `corners` is set.
 fn adjusted_to_boundary(
     boundary: &dyn crate::geometry::Boundary,
     original: glam::DVec3,
     grid: f64,
     on_root_box: bool,
     candidates: &[u32],
+    corners: bool,
 ) -> (glam::DVec3, Sign) {
     if !on_root_box && let Some(hit) = boundary.closest_among(original, candidates) {
         if hit.distance <= grid * 0.25 {
-            return (hit.point, Sign::OnBoundary);
+            let corner = corners
+                .then(|| boundary.corner_within(hit.point, grid * CORNER_SNAP, candidates))
+                .flatten();
+            return (corner.unwrap_or(hit.point), Sign::OnBoundary);
         }
         let side = Sign::of_label(boundary.label(original));
         if hit.distance < grid * 0.5 {
@@ -253,8 +264,9 @@ fn adjusted_to_boundary(
     (original, Sign::of_label(boundary.label(original)))
 }
 
-/// Where several grid points snapped onto one junction, the one that was nearest keeps it and
-/// the others follow the distance rule (two vertices in one place would make flat triangles).
+/// Where several grid points snapped onto one junction or sharp corner, the one that was
+/// nearest keeps it and the others follow the distance rule (two vertices in one place would
+/// make flat triangles).
 fn one_point_per_junction(
     samples: &mut [GridSample],
     points: &[NewPoint],
@@ -269,9 +281,12 @@ fn one_point_per_junction(
             // Exactly on a junction: nearer than any positive distance.
             let near = &primitives[points[*i].primitives.clone()];
             s.sign.is_zero()
-                && boundary
+                && (boundary
                     .junction_within(s.position, f64::MIN_POSITIVE, near)
                     .is_some()
+                    || boundary
+                        .corner_within(s.position, f64::MIN_POSITIVE, near)
+                        .is_some())
         })
         .map(|(i, s)| {
             let original = domain.position(points[i].key);
@@ -292,6 +307,7 @@ fn one_point_per_junction(
                 point.grid,
                 point.key.on_root_boundary(domain.dim),
                 &primitives[point.primitives.clone()],
+                false,
             );
             samples[i].position = position;
             samples[i].sign = sign;
@@ -326,7 +342,7 @@ pub fn adjust_grid_points(world: &mut World) -> Result {
             }
         })
         .collect();
-    if boundary.touching().is_some() {
+    if domain.dim == 2 {
         one_point_per_junction(
             &mut samples,
             &points,
