@@ -49,6 +49,9 @@ pub enum Rule {
     SignChangePyramid,
     /// Sign-change edge of three cells: one tet from each end.
     SignChangeTet,
+    /// Pyramids over the ring of a removed edge (`systems/connect/edge_removal.rs`): one grid
+    /// point and three minimizers whose two ends are not a sign change.
+    EdgeRemoval,
     /// Cones over a face split through a point on the surface.
     FaceSplit,
     /// A face triangulated by its own corners, each triangle coned to both cells' minimizers.
@@ -63,7 +66,7 @@ pub enum Rule {
 
 impl Rule {
     /// Every rule, in table order.
-    pub const ALL: [Rule; 12] = [
+    pub const ALL: [Rule; 13] = [
         Rule::Ring4,
         Rule::Ring3,
         Rule::Ring4NearSurface,
@@ -71,6 +74,7 @@ impl Rule {
         Rule::SurfaceEdge,
         Rule::SignChangePyramid,
         Rule::SignChangeTet,
+        Rule::EdgeRemoval,
         Rule::FaceSplit,
         Rule::FaceTriangulated,
         Rule::ExtraCone,
@@ -88,6 +92,7 @@ impl Rule {
             Rule::SurfaceEdge => "surface edge (both ends snapped)",
             Rule::SignChangePyramid => "sign-change pyramid (4 cells)",
             Rule::SignChangeTet => "sign-change tet (3 cells)",
+            Rule::EdgeRemoval => "edge removed (pyramids over its ring)",
             Rule::FaceSplit => "face split",
             Rule::FaceTriangulated => "face triangulated",
             Rule::ExtraCone => "extra-minimizer cone",
@@ -461,7 +466,15 @@ fn classify(world: &mut World, cut: Cut, plane: Option<Plane>) -> Outcome {
                 .collect();
             ring.sort_unstable();
             ring.dedup();
-            if ring.len() == 3 {
+            let sign = |v: u32| match kinds[v as usize] {
+                Kind::Grid { sign, .. } => sign,
+                _ => unreachable!(),
+            };
+            let sign_change =
+                q.is_some_and(|q| !sign(p).is_zero() && !sign(q).is_zero() && sign(p) != sign(q));
+            if !sign_change {
+                Rule::EdgeRemoval
+            } else if ring.len() == 3 {
                 Rule::SignChangeTet
             } else {
                 Rule::SignChangePyramid

@@ -11,6 +11,11 @@ use shapes3d::Shape;
 
 /// One run of every stage, quality off, and the check of its mesh (both regions).
 fn construction(shape: Shape, level: u8) -> MeshCheck {
+    construction_of(&shape.surface_for_level(level), level)
+}
+
+/// [`construction`] of any closed surface.
+fn construction_of(surface: &dcmesh::geometry::surface::Surface, level: u8) -> MeshCheck {
     let options = Options {
         region: RegionSelection::Both,
         max_level: level,
@@ -18,7 +23,7 @@ fn construction(shape: Shape, level: u8) -> MeshCheck {
         quality: false,
         ..Options::tet()
     };
-    let solid = dcmesh::tet::solid_from_surface(&shape.surface_for_level(level)).unwrap();
+    let solid = dcmesh::tet::solid_from_surface(surface).unwrap();
     let mut pipeline = dcmesh::tet::pipeline(solid, &options).unwrap();
     pipeline.run().expect("the stages run");
     let root = pipeline
@@ -153,4 +158,38 @@ fn quality_never_worsens_the_construction() {
             q.max_after
         );
     }
+}
+
+/// Faceted input whose facets are larger than the cells (scanned and CAD models: planar
+/// patches at an angle to the grid): tets around a surface edge with four points on one facet
+/// are flat or inverted unless connect removes that edge (`systems/connect/edge_removal.rs`).
+/// Before the edge removal the icosphere at level 6 had 376 inverted tets, the rotated box 8 at
+/// level 4 and 9 at level 5; the icosphere at level 5 reached (8.02°, 161.84°), now
+/// (16.51°, 139.54°).
+#[test]
+fn faceted_shapes_are_valid_without_repair() {
+    use dcmesh::geometry::surface::shapes;
+    let sphere = |subdivisions| shapes::icosphere(subdivisions, glam::DVec3::ZERO, 1.0);
+    let cases = [
+        ("icosphere 1", sphere(1), 5),
+        ("icosphere 1", sphere(1), 6),
+        ("rotated box", Shape::RotatedBox.surface(), 4),
+        ("rotated box", Shape::RotatedBox.surface(), 5),
+    ];
+    let mut failed = Vec::new();
+    for (name, surface, level) in cases {
+        let c = construction_of(&surface, level);
+        eprintln!(
+            "{name} level {level}: {} tets, valid {}, dihedral [{:.2}, {:.2}]; problems {:?}",
+            c.elements,
+            c.is_valid(),
+            c.angles.min_deg,
+            c.angles.max_deg,
+            c.problems()
+        );
+        if !c.is_valid() {
+            failed.push(format!("{name} level {level}"));
+        }
+    }
+    assert!(failed.is_empty(), "not valid: {failed:?}");
 }

@@ -149,7 +149,13 @@ fn quick(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
     let mut histogram: std::collections::BTreeMap<String, usize> = Default::default();
     for c in Configuration::classes() {
         for plane in all.iter().flatten() {
-            for p in inspect(c, *plane, false)? {
+            let found = inspect(c, *plane, false)?;
+            if let Ok(want) = std::env::var("FIND")
+                && found.iter().any(|p| *p == want)
+            {
+                println!("{want}: {:08b} {:?}", c.0, plane);
+            }
+            for p in found {
                 *histogram.entry(p).or_default() += 1;
             }
         }

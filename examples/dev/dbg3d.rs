@@ -56,6 +56,9 @@ fn main() {
         p.run().expect("meshing failed");
     }
     classify(p.world_mut());
+    if std::env::var("ONLY").is_ok() {
+        return;
+    }
     let world = p.world_mut();
     let mut kinds = std::collections::HashMap::new();
     let mut q = world.query::<(&VertexId, &Sign, &GridSize)>();
@@ -202,44 +205,94 @@ fn classify(world: &mut World) {
         kinds.insert(id, (k, Some(key)));
     }
     let mesh = &world.resource::<resources::MeshOutput<4>>().0;
+    let boundary = world.resource::<resources::InputBoundary>().0.clone();
     let mut hist = std::collections::BTreeMap::<String, usize>::new();
     let mut count = 0;
+    let mut planar_cache = std::collections::HashMap::new();
+    let verbose = std::env::var("VERBOSE").is_ok();
     for t in &mesh.elements {
         let pts = t.map(|v| mesh.vertices[v as usize]);
-        if geometry::angles::signed_measure(pts) > 0.0 {
-            continue;
-        }
+        // The class: inverted, below 5°, above 160°; the rest is not listed.
+        let class = if geometry::angles::signed_measure(pts) <= 0.0 {
+            "inv"
+        } else {
+            match geometry::angles::dihedral_extremes(pts[0], pts[1], pts[2], pts[3]) {
+                Some((lo, _)) if lo < 5.0 => "lo5",
+                Some((_, hi)) if hi > 160.0 => "hi160",
+                Some(_) => continue,
+                None => "inv",
+            }
+        };
         count += 1;
         let mut name: Vec<char> = t
             .iter()
             .map(|v| kinds.get(v).map_or('N', |k| k.0))
             .collect();
         name.sort();
+        let grid = name.iter().filter(|c| "0Pg".contains(**c)).count();
+        let news = name.iter().filter(|c| **c == 'N').count();
+        // The connect rule, read off the vertex kinds: two grid points and two apexes are a
+        // bipyramid's tet (a filler when one is an extra minimizer), one grid point is a
+        // sign-change pyramid, a new point with two grid points a face split, three grid
+        // points the fan of a face.
+        let rule = match (grid, news) {
+            (2, 0) if name.contains(&'X') => "filler",
+            (2, 0) => "bipyramid",
+            (1, _) => "pyramid",
+            (2, 1) => "split",
+            (3, 0) => "fan",
+            _ => "other",
+        };
+        let on_surface = pts.iter().filter(|p| boundary.distance(**p) < 1e-9).count();
         let mut nonplanar = 0;
         let mut levels = Vec::new();
         for v in t {
             if let Some((_, Some(key))) = kinds.get(v) {
-                let (lo, hi) = domain.cell_box(*key);
-                let inside: Vec<u32> = (0..solid.surface.triangles.len() as u32)
-                    .filter(|&i| {
-                        let tri = solid.triangle(i);
-                        let tl = tri[0].min(tri[1]).min(tri[2]);
-                        let th = tri[0].max(tri[1]).max(tri[2]);
-                        tl.cmple(hi).all() && th.cmpge(lo).all()
-                    })
-                    .collect();
-                if systems::refine::octree::not_planar(&solid, &inside)
-                    || systems::refine::octree::disconnected(&solid, &inside)
-                {
+                let np = *planar_cache.entry(*key).or_insert_with(|| {
+                    let (lo, hi) = domain.cell_box(*key);
+                    let inside: Vec<u32> = (0..solid.surface.triangles.len() as u32)
+                        .filter(|&i| {
+                            let tri = solid.triangle(i);
+                            let tl = tri[0].min(tri[1]).min(tri[2]);
+                            let th = tri[0].max(tri[1]).max(tri[2]);
+                            tl.cmple(hi).all() && th.cmpge(lo).all()
+                        })
+                        .collect();
+                    systems::refine::octree::not_planar(&solid, &inside)
+                        || systems::refine::octree::disconnected(&solid, &inside)
+                });
+                if np {
                     nonplanar += 1;
                 }
                 levels.push(key.level);
             }
         }
         levels.sort();
+        let change = if levels.first() != levels.last() {
+            "lc"
+        } else {
+            "same"
+        };
         let name: String = name.into_iter().collect();
-        println!("inverted {name} nonplanar cells {nonplanar} levels {levels:?} at {pts:?}");
-        *hist.entry(format!("{name} np{nonplanar}")).or_default() += 1;
+        if verbose {
+            println!(
+                "{class} {rule} {name} S{on_surface} nonplanar {nonplanar} levels {levels:?} at {pts:?}"
+            );
+        }
+        *hist
+            .entry(format!(
+                "{class} {rule} {name} S{on_surface} np{nonplanar} {change}"
+            ))
+            .or_default() += 1;
     }
-    println!("inverted {count}: {hist:?}");
+    let mut classes = std::collections::BTreeMap::<&str, usize>::new();
+    for (k, n) in &hist {
+        *classes.entry(k.split(' ').next().unwrap()).or_default() += n;
+    }
+    println!("bad tets {count}: {classes:?}");
+    let mut by_count: Vec<_> = hist.into_iter().collect();
+    by_count.sort_by(|a, b| b.1.cmp(&a.1));
+    for (k, n) in by_count.iter().take(60) {
+        println!("  {n:6} {k}");
+    }
 }

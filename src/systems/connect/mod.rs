@@ -22,6 +22,7 @@ use bevy_ecs::prelude::*;
 use crate::resources::{Domain, MeshOutput, VertexCount};
 use crate::systems::contract::resource;
 
+mod edge_removal;
 pub mod octree;
 pub mod quadtree;
 

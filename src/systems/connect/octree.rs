@@ -13,7 +13,9 @@
 //! instead (cones over F through a new point on the surface), so that no minimizer off the
 //! surface ever touches both regions. Orientation is decided on the unadjusted grid (grid
 //! points at their keys, minimizers at cell centres), where every tet is positive; the
-//! adjusted tet's own sign then tells whether the construction kept it valid.
+//! adjusted tet's own sign then tells whether the construction kept it valid. Last, the tets
+//! outside the dihedral range lose an edge where the pyramids over its ring are better
+//! ([`super::edge_removal`]).
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
@@ -28,6 +30,7 @@ use crate::resources::{CellIndex, Domain, InputBoundary, MeshOutput, VertexCount
 use crate::systems::minimize::CellClass;
 use crate::systems::{GridSample, GridView};
 
+use super::edge_removal;
 use crate::geometry::angles::{dihedral_extremes, dihedral_score, orient3};
 use crate::systems::octree::{
     Side, across_face, edge_quadrants, face_centre, face_polygon, side_across_segment,
@@ -791,6 +794,13 @@ pub fn connect_octree(world: &mut World) -> Result {
         vertices[id.0 as usize] = position.0;
     }
     vertices.extend(new_vertices);
+    // Tets outside the range, flat ones first of all (four points on a facet), lose an edge
+    // where the pyramids over its ring are better.
+    for _ in 0..edge_removal::ROUNDS {
+        if edge_removal::remove_edges(&mut tets, &vertices, &*boundary, &domain) == 0 {
+            break;
+        }
+    }
     world.resource_mut::<VertexCount>().0 = vertices.len() as u32;
     tets.par_sort_unstable_by_key(|t| t.0);
     // The regions first, then the elements in the tets' own buffer: one copy of the list.
@@ -857,8 +867,8 @@ fn pyramid_tet(base: &[Vtx], t: [usize; 3], end: Vtx, high: bool) -> [Vtx; 4] {
 /// The ring of minimizers around a sign-change edge, counter-clockwise around the edge's axis,
 /// and its two ends: the vertex, its region, and whether a base triangle faces it.
 pub(crate) struct Ring {
-    base: SmallVec<[Vtx; 8]>,
-    ends: [(Vtx, Region, bool); 2],
+    pub(super) base: SmallVec<[Vtx; 8]>,
+    pub(super) ends: [(Vtx, Region, bool); 2],
 }
 
 /// The ring of the sign-change edge (a, b); `None` on the root box or for a ring that is not
@@ -936,7 +946,10 @@ impl Ring {
     }
 
     /// The pyramid tets from both ends over the base triangles.
-    fn tets<'a>(&'a self, triangles: &'a [[usize; 3]]) -> impl Iterator<Item = [Vtx; 4]> + 'a {
+    pub(super) fn tets<'a>(
+        &'a self,
+        triangles: &'a [[usize; 3]],
+    ) -> impl Iterator<Item = [Vtx; 4]> + 'a {
         triangles.iter().flat_map(move |t| {
             self.ends
                 .iter()
@@ -962,7 +975,7 @@ impl Ring {
     /// The base triangulated as the fan from one of its corners, the one whose tets from both
     /// ends have the best worst score (for four minimizers: the better diagonal), with that
     /// score.
-    fn best_fan(&self) -> (SmallVec<[[usize; 3]; 6]>, f64) {
+    pub(super) fn best_fan(&self) -> (SmallVec<[[usize; 3]; 6]>, f64) {
         let n = self.base.len();
         let fan = |root: usize| -> SmallVec<[[usize; 3]; 6]> {
             (1..n - 1)
