@@ -151,7 +151,7 @@ fn quick(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
         for plane in all.iter().flatten() {
             let found = inspect(c, *plane, false)?;
             if let Ok(want) = std::env::var("FIND")
-                && found.iter().any(|p| *p == want)
+                && found.contains(&want)
             {
                 println!("{want}: {:08b} {:?}", c.0, plane);
             }

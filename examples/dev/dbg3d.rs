@@ -291,7 +291,7 @@ fn classify(world: &mut World) {
     }
     println!("bad tets {count}: {classes:?}");
     let mut by_count: Vec<_> = hist.into_iter().collect();
-    by_count.sort_by(|a, b| b.1.cmp(&a.1));
+    by_count.sort_by_key(|e| std::cmp::Reverse(e.1));
     for (k, n) in by_count.iter().take(60) {
         println!("  {n:6} {k}");
     }

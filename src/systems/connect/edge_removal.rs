@@ -162,6 +162,12 @@ pub(super) fn remove_edges(
 /// The tets replacing the tets around an edge, positively ordered, with their regions.
 type Replacement = SmallVec<[([u32; 4], Region); 16]>;
 
+/// The new edges between ring points of a replacement.
+type Diagonals = SmallVec<[(u32, u32); 8]>;
+
+/// The points of a ring in order, with the region of the tet between each and the next.
+type RingRegions = (SmallVec<[u32; MAX_STAR]>, SmallVec<[Region; MAX_STAR]>);
+
 /// The pyramids over the ring of the edge (p, q) from the tets `around` it, with their worst
 /// score, when it beats that of those tets and all are positive; `None` otherwise. Where the
 /// tets around carry both regions, p, q and the two ring points where the region changes must
@@ -171,7 +177,7 @@ fn pyramids(
     around: &[([u32; 4], Region)],
     vertices: &[DVec3],
     on_surface: &dyn Fn(DVec3) -> bool,
-) -> Option<(f64, Replacement, SmallVec<[(u32, u32); 8]>)> {
+) -> Option<(f64, Replacement, Diagonals)> {
     let score = |t: &[u32; 4]| {
         let x = t.map(|v| vertices[v as usize]);
         dihedral_score(x[0], x[1], x[2], x[3])
@@ -215,7 +221,7 @@ fn pyramids(
     let mut out = SmallVec::new();
     let mut after = f64::INFINITY;
     // The new edges between ring points: the cut and the triangulations' diagonals.
-    let mut diagonals: SmallVec<[(u32, u32); 8]> = SmallVec::new();
+    let mut diagonals = Diagonals::new();
     let ring_edge = |u: u32, w: u32| {
         (0..n).any(|i| {
             let (a, b) = (ring[i], ring[(i + 1) % n]);
@@ -253,11 +259,7 @@ fn pyramids(
 /// The other vertices of the tets around (p, q) in order around the edge, counter-clockwise
 /// seen along p -> q (each tet (p, q, x, y) positive gives the step x -> y), with the region of
 /// the tet between each and the next; `None` when they do not close into one ring.
-fn ring_order(
-    p: u32,
-    q: u32,
-    around: &[([u32; 4], Region)],
-) -> Option<(SmallVec<[u32; MAX_STAR]>, SmallVec<[Region; MAX_STAR]>)> {
+fn ring_order(p: u32, q: u32, around: &[([u32; 4], Region)]) -> Option<RingRegions> {
     let steps: SmallVec<[(u32, u32, Region); MAX_STAR]> = around
         .iter()
         .map(|&(t, region)| {
@@ -313,13 +315,11 @@ fn best_triangulation(ring: &Ring) -> (SmallVec<[[usize; 3]; 12]>, f64) {
     for len in 2..n {
         for i in 0..n - len {
             let j = i + len;
-            let mut b = (f64::NEG_INFINITY, usize::MAX);
-            for k in i + 1..j {
-                let s = triangle(i, k, j).min(best[i][k].0).min(best[k][j].0);
-                if s > b.0 {
-                    b = (s, k);
-                }
-            }
+            let b = (i + 1..j)
+                .map(|k| (triangle(i, k, j).min(best[i][k].0).min(best[k][j].0), k))
+                .fold((f64::NEG_INFINITY, usize::MAX), |b, x| {
+                    if x.0 > b.0 { x } else { b }
+                });
             best[i][j] = b;
         }
     }
