@@ -16,8 +16,9 @@
 //! changes and each part is triangulated apart: the regions then meet on (p, m_a, m_b) and
 //! (q, m_a, m_b), so p, q, m_a and m_b must lie on the surface. Every edge of a bad tet with
 //! an end on the surface is tried (the diagonal m_i m_j too: its ring is the face's polygon),
-//! and the replacement is kept only where its worst tet is better than the worst it replaces,
-//! so the construction's extremes never get worse. Edges with both ends off the surface are
+//! and the replacement is kept only where its worst tet is better than the worst it replaces
+//! (by the dihedral score), so no tet's score falls below the worst it replaces; an angle
+//! may still move inside the target (sphere level 7: smallest 25.20° -> 23.93°). Edges with both ends off the surface are
 //! left to the paper's rules (inner edges of unmoved points and centres: the enumeration's
 //! 45°-90° bound on them, docs/guarantee-3d.md, stays theirs).
 
