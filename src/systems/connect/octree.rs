@@ -15,7 +15,7 @@
 //! points at their keys, minimizers at cell centres), where every tet is positive; the
 //! adjusted tet's own sign then tells whether the construction kept it valid. Last, the tets
 //! outside the dihedral range lose an edge where the pyramids over its ring are better
-//! ([`super::edge_removal`]).
+//! (`connect/edge_removal.rs`).
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
