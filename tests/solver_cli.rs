@@ -349,17 +349,18 @@ fn bad_boxes_are_refused() {
 #[test]
 fn angles_outside_the_target_warn_and_strict_fails() {
     let dir = tempfile::tempdir().unwrap();
-    // The 3D construction alone leaves the target on a ball (its tets at 2:1 changes near the
-    // surface); the 2D construction now stays inside on the shapes tried (stars included).
+    // The 3D construction alone leaves the target on a coarsely faceted ball at level 5 (its
+    // facet edges are sharp features finer than the cells; a finer ball at level 4 now stays
+    // inside); the 2D construction stays inside on the shapes tried (stars included).
     let input = obj(
         dir.path(),
         "ball.obj",
-        &dcmesh::geometry::surface::shapes::icosphere(3, DVec3::ZERO, 1.0),
+        &dcmesh::geometry::surface::shapes::icosphere(1, DVec3::ZERO, 1.0),
     );
     let output = dir.path().join("ball.vtu");
     let report_path = dir.path().join("ball.json");
     let report_arg = report_path.to_str().unwrap();
-    let args = ["--no-quality", "--max-level", "4", "--report", report_arg];
+    let args = ["--no-quality", "--max-level", "5", "--report", report_arg];
     let mode = "tet";
     let out = succeeds(mode, &input, &output, &args);
     let stderr = text(&out.stderr);
