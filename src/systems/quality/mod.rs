@@ -353,17 +353,7 @@ pub fn improve_by_parts<const N: usize>(
     let interface = interface_vertices(mesh);
     // Vertices within BAND_RINGS element rings of the interface.
     let mut near = interface;
-    for _ in 0..BAND_RINGS {
-        let mut next = near.clone();
-        for e in &mesh.elements {
-            if e.iter().any(|&v| near[v as usize]) {
-                for &v in e {
-                    next[v as usize] = true;
-                }
-            }
-        }
-        near = next;
-    }
+    grow_by_rings(&mesh.elements, &mut near, BAND_RINGS);
     let in_band = |e: &[u32; N]| e.iter().any(|&v| near[v as usize]);
     if keep != [true; 2] {
         retain_elements(mesh, |e, r| keep[side(r)] || in_band(e));
@@ -483,6 +473,26 @@ fn improve_part<const N: usize>(
 /// The contract after quality: the connect stage's, on the improved mesh.
 pub fn contract(world: &mut World) -> Result<(), String> {
     super::connect::contract(world)
+}
+
+/// Marks the vertices of every element that has a marked vertex, `rings` times: the marked
+/// set grows by one ring of elements per round.
+pub(crate) fn grow_by_rings<const N: usize>(
+    elements: &[[u32; N]],
+    marked: &mut [bool],
+    rings: usize,
+) {
+    for _ in 0..rings {
+        let mut wider = marked.to_vec();
+        for e in elements {
+            if e.iter().any(|&v| marked[v as usize]) {
+                for &v in e {
+                    wider[v as usize] = true;
+                }
+            }
+        }
+        marked.copy_from_slice(&wider);
+    }
 }
 
 #[cfg(test)]

@@ -144,17 +144,7 @@ pub fn untangle_construction(world: &mut World, mesh: &mut TetMesh) -> Untangled
                 patch[v as usize] = true;
             }
         }
-        for _ in 1..rings {
-            let mut wider = patch.clone();
-            for t in &mesh.elements {
-                if t.iter().any(|&v| patch[v as usize]) {
-                    for &v in t {
-                        wider[v as usize] = true;
-                    }
-                }
-            }
-            patch = wider;
-        }
+        super::grow_by_rings(&mesh.elements, &mut patch, rings.saturating_sub(1));
         let near: Vec<u32> = (0..mesh.elements.len() as u32)
             .filter(|&e| {
                 let t = mesh.elements[e as usize];
